@@ -1,0 +1,31 @@
+//! The one-step interface every method implements (scipy's `OdeSolver.step`):
+//! the driver in [`crate::ivp`] adds output, events and error handling on top.
+
+use nalgebra::allocator::Allocator;
+use nalgebra::{DefaultAllocator, Dim, OVector};
+
+use crate::error::FailureKind;
+use crate::problem::OdeProblem;
+use crate::solution::DenseSegment;
+use crate::stats::Stats;
+
+/// A method advancing one accepted step at a time toward `t_end`.
+pub trait Stepper<D: Dim>
+where
+    DefaultAllocator: Allocator<D> + Allocator<D, D>,
+{
+    /// Takes one accepted step (retrying internally after rejections), never past `t_end`.
+    fn step<P: OdeProblem<D>>(&mut self, problem: &mut P) -> Result<(), FailureKind>;
+    /// The current time (end of the last accepted step).
+    fn t(&self) -> f64;
+    /// The start of the last accepted step.
+    fn t_prev(&self) -> f64;
+    /// The current state.
+    fn y(&self) -> &OVector<f64, D>;
+    /// Dense output on [t_prev, t] written into `out`.
+    fn dense_into(&self, t: f64, out: &mut OVector<f64, D>);
+    /// The last step's interpolant in power form (allocates; used for `Output::Dense`).
+    fn dense_segment(&self) -> DenseSegment<D>;
+    /// Work done so far.
+    fn stats(&self) -> &Stats;
+}
