@@ -1,1 +1,3 @@
-//! model-dsl
+//! model-dsl: a declarative text description of rigid multibody models.
+pub mod ast;
+pub use ast::*;
