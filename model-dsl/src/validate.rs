@@ -1,0 +1,500 @@
+//! Semantic checks on a parsed model (names, tree structure, values) and the
+//! topological ordering of bodies and joints. All problems are collected.
+
+use crate::ast::*;
+use crate::error::Diag;
+use crate::parser::{Item, Parsed};
+use std::collections::HashMap;
+
+/// Checks `p` and builds the model, or returns every problem found.
+pub(crate) fn validate(p: Parsed, source: &str) -> Result<Model, Vec<Diag>> {
+    let mut errs = Vec::new();
+    check_duplicates(&p, &mut errs);
+    check_reserved(&p, &mut errs);
+    check_required_items(&p, &mut errs);
+    check_expressions(&p, &mut errs);
+    check_references(&p, &mut errs);
+    check_tree(&p, &mut errs);
+    check_variables(&p, &mut errs);
+    check_physical(&p, &mut errs);
+    if !errs.is_empty() {
+        return Err(errs);
+    }
+    let (bodies, joints) = tree_order(&p.bodies, &p.joints);
+    Ok(Model {
+        name: p.name,
+        source: source.to_string(),
+        dimension: p.dimension,
+        parameters: p.parameters,
+        gravity: p.gravity.map(|(g, _)| g).unwrap_or_else(|| {
+            // Unreachable: a missing gravity was reported above.
+            [Expr::Number(0.0), Expr::Number(0.0)]
+        }),
+        bodies,
+        joints,
+        actuators: p.actuators.into_iter().map(|a| a.value).collect(),
+        points: p.points.into_iter().map(|a| a.value).collect(),
+        outputs: p.outputs,
+    })
+}
+
+fn at(s: Span) -> String {
+    format!("{}:{}", s.line, s.col)
+}
+
+/// Reports a second definition of any name within one kind.
+fn duplicates<'a>(kind: &str, items: impl Iterator<Item = (&'a str, Span)>, errs: &mut Vec<Diag>) {
+    let mut seen: HashMap<&str, Span> = HashMap::new();
+    for (name, span) in items {
+        match seen.get(name) {
+            Some(first) => errs.push(Diag::new(
+                span,
+                format!(
+                    "duplicate {kind} `{name}` (first defined at {})",
+                    at(*first)
+                ),
+            )),
+            None => {
+                seen.insert(name, span);
+            }
+        }
+    }
+}
+
+fn check_duplicates(p: &Parsed, errs: &mut Vec<Diag>) {
+    let params = p.parameters.iter().map(|x| (x.name.as_str(), x.span));
+    duplicates("parameter", params, errs);
+    let bodies = p
+        .bodies
+        .iter()
+        .map(|x| (x.value.name.as_str(), x.value.span));
+    duplicates("body", bodies, errs);
+    let joints = p
+        .joints
+        .iter()
+        .map(|x| (x.value.name.as_str(), x.value.span));
+    duplicates("joint", joints, errs);
+    let acts = p
+        .actuators
+        .iter()
+        .map(|x| (x.value.name.as_str(), x.value.span));
+    duplicates("actuator", acts, errs);
+    let points = p
+        .points
+        .iter()
+        .map(|x| (x.value.name.as_str(), x.value.span));
+    duplicates("point", points, errs);
+}
+
+/// `pi` is a built-in constant and `ground` the fixed frame.
+fn check_reserved(p: &Parsed, errs: &mut Vec<Diag>) {
+    for x in p.parameters.iter().filter(|x| is_builtin(&x.name)) {
+        errs.push(Diag::new(
+            x.span,
+            format!(
+                "parameter name `{}` is reserved (a built-in constant or function)",
+                x.name
+            ),
+        ));
+    }
+    for b in p.bodies.iter().filter(|b| b.value.name == GROUND) {
+        errs.push(Diag::new(
+            b.value.span,
+            "body name `ground` is reserved (the fixed frame)",
+        ));
+    }
+}
+
+fn is_builtin(name: &str) -> bool {
+    matches!(name, "pi" | "sin" | "cos" | "sqrt")
+}
+
+fn check_required_items(p: &Parsed, errs: &mut Vec<Diag>) {
+    if p.gravity.is_none() {
+        errs.push(Diag::new(
+            p.name_span,
+            format!(
+                "model `{}` has no gravity: expected `gravity = (gx, gy)`",
+                p.name
+            ),
+        ));
+    }
+    if p.bodies.is_empty() {
+        errs.push(Diag::new(
+            p.name_span,
+            format!(
+                "model `{}` has no bodies: expected at least one `body NAME {{ ... }}`",
+                p.name
+            ),
+        ));
+    }
+}
+
+/// Every expression with a phrase naming it in messages.
+fn expressions(p: &Parsed) -> Vec<(String, &Expr)> {
+    let mut out = Vec::new();
+    if let Some((g, _)) = &p.gravity {
+        out.extend(g.iter().map(|e| ("gravity".to_string(), e)));
+    }
+    for b in p.bodies.iter().map(|b| &b.value) {
+        out.push((format!("the mass of body `{}`", b.name), &b.mass));
+        out.push((format!("the inertia of body `{}`", b.name), &b.inertia));
+        for e in &b.com {
+            out.push((format!("the com of body `{}`", b.name), e));
+        }
+    }
+    for j in p.joints.iter().map(|j| &j.value) {
+        for e in &j.location {
+            out.push((format!("`at` of joint `{}`", j.name), e));
+        }
+        out.push((format!("the offset of joint `{}`", j.name), &j.offset));
+    }
+    for q in p.points.iter().map(|q| &q.value) {
+        for e in &q.location {
+            out.push((format!("`at` of point `{}`", q.name), e));
+        }
+    }
+    out
+}
+
+/// Names in expressions must be parameters (or `pi`); coordinates and speeds
+/// get their own message because expressions are constant.
+fn check_expressions(p: &Parsed, errs: &mut Vec<Diag>) {
+    let params: Vec<&str> = p.parameters.iter().map(|x| x.name.as_str()).collect();
+    for (what, e) in expressions(p) {
+        let mut names = Vec::new();
+        e.names(&mut names);
+        for (name, span) in names {
+            if params.contains(&name.as_str()) {
+                continue;
+            }
+            let msg = match variable_owner(p, &name) {
+                Some((role, joint)) => format!(
+                    "`{name}` in {what} is the {role} of joint `{joint}`: expressions are constant and may use only parameters"
+                ),
+                None => {
+                    let hint = suggestion(&name, params.iter().copied().chain(["pi"]));
+                    format!("unknown parameter `{name}` in {what}{hint}")
+                }
+            };
+            errs.push(Diag::new(span, msg));
+        }
+    }
+}
+
+/// If `name` is some joint's coordinate or speed: ("coordinate"|"speed", joint).
+fn variable_owner<'a>(p: &'a Parsed, name: &str) -> Option<(&'static str, &'a str)> {
+    p.joints.iter().map(|j| &j.value).find_map(|j| {
+        if j.coordinate == name {
+            Some(("coordinate", j.name.as_str()))
+        } else if j.speed == name {
+            Some(("speed", j.name.as_str()))
+        } else {
+            None
+        }
+    })
+}
+
+fn check_references(p: &Parsed, errs: &mut Vec<Diag>) {
+    let bodies: Vec<&str> = p.bodies.iter().map(|b| b.value.name.as_str()).collect();
+    let joints: Vec<&str> = p.joints.iter().map(|j| j.value.name.as_str()).collect();
+    let body_or_ground = |name: &str| name == GROUND || bodies.contains(&name);
+    for j in &p.joints {
+        let v = &j.value;
+        if !body_or_ground(&v.parent) {
+            let hint = suggestion(&v.parent, bodies.iter().copied().chain([GROUND]));
+            errs.push(Diag::new(
+                j.at("parent", v.span),
+                format!(
+                    "unknown body `{}` as parent of joint `{}`{hint}",
+                    v.parent, v.name
+                ),
+            ));
+        }
+        if v.child == GROUND {
+            errs.push(Diag::new(
+                j.at("child", v.span),
+                format!(
+                    "joint `{}` has ground as its child: the child must be a body",
+                    v.name
+                ),
+            ));
+        } else if !bodies.contains(&v.child.as_str()) {
+            let hint = suggestion(&v.child, bodies.iter().copied());
+            errs.push(Diag::new(
+                j.at("child", v.span),
+                format!(
+                    "unknown body `{}` as child of joint `{}`{hint}",
+                    v.child, v.name
+                ),
+            ));
+        }
+    }
+    for a in &p.actuators {
+        let v = &a.value;
+        if !joints.contains(&v.joint.as_str()) {
+            let hint = suggestion(&v.joint, joints.iter().copied());
+            errs.push(Diag::new(
+                a.at("joint", v.span),
+                format!("unknown joint `{}` in actuator `{}`{hint}", v.joint, v.name),
+            ));
+        }
+    }
+    for q in &p.points {
+        let v = &q.value;
+        if !body_or_ground(&v.body) {
+            let hint = suggestion(&v.body, bodies.iter().copied().chain([GROUND]));
+            errs.push(Diag::new(
+                q.at("body", v.span),
+                format!("unknown body `{}` in point `{}`{hint}", v.body, v.name),
+            ));
+        }
+    }
+}
+
+/// Every body needs exactly one parent joint, and following parents from any
+/// body must reach ground.
+fn check_tree(p: &Parsed, errs: &mut Vec<Diag>) {
+    let mut parent_joint: HashMap<&str, &Item<Joint>> = HashMap::new();
+    for j in &p.joints {
+        let v = &j.value;
+        if v.parent == v.child && v.child != GROUND {
+            errs.push(Diag::new(
+                j.at("parent", v.span),
+                format!(
+                    "joint `{}` connects body `{}` to itself (a cycle)",
+                    v.name, v.child
+                ),
+            ));
+        }
+        match parent_joint.get(v.child.as_str()) {
+            Some(first) => errs.push(Diag::new(
+                j.at("child", v.span),
+                format!(
+                    "body `{}` has two parent joints: `{}` (at {}) and `{}`",
+                    v.child,
+                    first.value.name,
+                    at(first.value.span),
+                    v.name
+                ),
+            )),
+            None => {
+                parent_joint.insert(v.child.as_str(), j);
+            }
+        }
+    }
+    for b in p.bodies.iter().map(|b| &b.value) {
+        if b.name != GROUND && !parent_joint.contains_key(b.name.as_str()) {
+            errs.push(Diag::new(
+                b.span,
+                format!(
+                    "body `{}` has no parent joint (no joint has `child = {}`)",
+                    b.name, b.name
+                ),
+            ));
+        }
+    }
+    check_cycles(p, &parent_joint, errs);
+}
+
+/// Reports each loop of parent links once, at the joint of its first body in
+/// file order. Self-loops were reported already.
+fn check_cycles(p: &Parsed, parent_joint: &HashMap<&str, &Item<Joint>>, errs: &mut Vec<Diag>) {
+    let mut reported: Vec<&str> = Vec::new();
+    for b in p.bodies.iter().map(|b| b.value.name.as_str()) {
+        let mut path: Vec<&str> = vec![b];
+        let mut cur = b;
+        while let Some(j) = parent_joint.get(cur) {
+            let parent = j.value.parent.as_str();
+            if let Some(k) = path.iter().position(|x| *x == parent) {
+                let ring = &path[k..];
+                if ring.len() > 1 && !ring.iter().any(|x| reported.contains(x)) {
+                    reported.extend(ring.iter().copied());
+                    errs.push(cycle_diag(p, ring, parent_joint));
+                }
+                break;
+            }
+            path.push(parent);
+            cur = parent;
+        }
+    }
+}
+
+fn cycle_diag(p: &Parsed, ring: &[&str], parent_joint: &HashMap<&str, &Item<Joint>>) -> Diag {
+    // Name the loop starting from its body that comes first in the file.
+    let pos = |n: &str| p.bodies.iter().position(|b| b.value.name == n);
+    let start = (0..ring.len()).min_by_key(|&i| pos(ring[i])).unwrap_or(0);
+    // Parent links go child -> parent; print them parent -> child.
+    let mut names: Vec<&str> = ring[start..]
+        .iter()
+        .chain(&ring[..start])
+        .copied()
+        .collect();
+    names.reverse();
+    names.rotate_right(1);
+    let first = names.first().copied().unwrap_or_default();
+    let chain = names
+        .iter()
+        .chain(std::iter::once(&first))
+        .copied()
+        .collect::<Vec<_>>()
+        .join(" -> ");
+    let span = parent_joint
+        .get(first)
+        .map(|j| j.at("parent", j.value.span))
+        .unwrap_or_default();
+    Diag::new(
+        span,
+        format!("joints form a cycle: {chain} (no path to ground)"),
+    )
+}
+
+/// Coordinate and speed names are the generalized variables: each must be
+/// unique and must not clash with a parameter.
+fn check_variables(p: &Parsed, errs: &mut Vec<Diag>) {
+    let mut seen: HashMap<&str, (&str, &str, Span)> = HashMap::new();
+    for (i, j) in p.joints.iter().enumerate() {
+        let v = &j.value;
+        let derived = p.derived_speed.get(i).copied().unwrap_or(false);
+        let speed_span = if derived {
+            j.at("coordinate", v.span)
+        } else {
+            j.at("speed", v.span)
+        };
+        let vars = [
+            (
+                "coordinate",
+                v.coordinate.as_str(),
+                j.at("coordinate", v.span),
+            ),
+            ("speed", v.speed.as_str(), speed_span),
+        ];
+        for (role, name, span) in vars {
+            if let Some((r0, j0, s0)) = seen.get(name) {
+                errs.push(Diag::new(
+                    span,
+                    format!(
+                        "{role} name `{name}` of joint `{}` is already used as the {r0} of joint `{j0}` (at {})",
+                        v.name,
+                        at(*s0)
+                    ),
+                ));
+                continue;
+            }
+            seen.insert(name, (role, v.name.as_str(), span));
+            if let Some(par) = p.parameters.iter().find(|x| x.name == name) {
+                errs.push(Diag::new(
+                    span,
+                    format!(
+                        "{role} name `{name}` of joint `{}` clashes with parameter `{name}` (defined at {})",
+                        v.name,
+                        at(par.span)
+                    ),
+                ));
+            } else if is_builtin(name) {
+                errs.push(Diag::new(
+                    span,
+                    format!("{role} name `{name}` of joint `{}` is reserved", v.name),
+                ));
+            }
+        }
+    }
+}
+
+/// Mass and inertia must be positive at the parameter defaults.
+fn check_physical(p: &Parsed, errs: &mut Vec<Diag>) {
+    let lookup = |n: &str| p.parameters.iter().find(|x| x.name == n).map(|x| x.default);
+    for b in &p.bodies {
+        let v = &b.value;
+        for (key, e) in [("mass", &v.mass), ("inertia", &v.inertia)] {
+            // Unknown names were reported already.
+            let Some(x) = e.eval(&lookup) else { continue };
+            if !(x > 0.0 && x.is_finite()) {
+                errs.push(Diag::new(
+                    b.at(key, v.span),
+                    format!(
+                        "{key} of body `{}` must be positive, but it is {x} at the parameter defaults",
+                        v.name
+                    ),
+                ));
+            }
+        }
+    }
+}
+
+/// Bodies in a stable topological order (each after its parent, file order
+/// otherwise) and the joints matched so that `joints[i].child == bodies[i]`.
+/// Assumes the tree checks passed.
+fn tree_order(bodies: &[Item<Body>], joints: &[Item<Joint>]) -> (Vec<Body>, Vec<Joint>) {
+    let parent_of = |b: &str| joints.iter().map(|j| &j.value).find(|j| j.child == b);
+    let mut placed = vec![false; bodies.len()];
+    let mut out_b = Vec::with_capacity(bodies.len());
+    let mut out_j = Vec::with_capacity(bodies.len());
+    while out_b.len() < bodies.len() {
+        let next = bodies.iter().enumerate().find_map(|(i, b)| {
+            let j = parent_of(&b.value.name)?;
+            let ready = j.parent == GROUND || out_b.iter().any(|x: &Body| x.name == j.parent);
+            (!placed[i] && ready).then_some((i, j))
+        });
+        let Some((i, j)) = next else { break };
+        placed[i] = true;
+        out_b.push(bodies[i].value.clone());
+        out_j.push(j.clone());
+    }
+    (out_b, out_j)
+}
+
+/// `; did you mean `x`?` for the closest candidate within a small edit
+/// distance, or an empty string.
+pub(crate) fn suggestion<'a>(name: &str, candidates: impl Iterator<Item = &'a str>) -> String {
+    let limit = (name.chars().count() / 3).max(1);
+    candidates
+        .filter(|c| *c != name)
+        .map(|c| (edit_distance(name, c), c))
+        .filter(|(d, _)| *d <= limit)
+        .min_by_key(|(d, _)| *d)
+        .map(|(_, c)| format!("; did you mean `{c}`?"))
+        .unwrap_or_default()
+}
+
+/// Levenshtein distance over chars.
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut prev = row[0];
+        row[0] = i + 1;
+        for (k, cb) in b.iter().enumerate() {
+            let cur = row[k + 1];
+            row[k + 1] = if ca == *cb {
+                prev
+            } else {
+                1 + prev.min(cur).min(row[k])
+            };
+            prev = cur;
+        }
+    }
+    row[b.len()]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn distances() {
+        assert_eq!(edit_distance("l_fot", "l_foot"), 1);
+        assert_eq!(edit_distance("", "abc"), 3);
+        assert_eq!(edit_distance("kitten", "sitting"), 3);
+    }
+
+    #[test]
+    fn suggestions() {
+        let c = ["l_foot", "l_shank", "g"];
+        assert_eq!(
+            suggestion("l_fot", c.iter().copied()),
+            "; did you mean `l_foot`?"
+        );
+        assert_eq!(suggestion("zzz", c.iter().copied()), "");
+    }
+}
