@@ -426,7 +426,7 @@ mod tests {
     fn ligament_values_match_the_reference_formulas() {
         let l = Ligaments::ANDERSON_PANDY_1999;
         for &(q2, q3, q4) in &[
-            (0.5236, 2.5, 1.5708),
+            (0.52, 2.5, 1.57),
             (-0.6, -0.2, -0.6),
             (0.3, 1.3962634, 2.0),
             (0.0, 0.0, 0.0),
