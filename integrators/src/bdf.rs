@@ -1,0 +1,1034 @@
+//! Variable-order (1-5), variable-step BDF in the NDF variant of Klopfenstein
+//! and Shampine (MATLAB's `ode15s`, scipy's `_ivp/bdf.py`), with CVODE's
+//! economy of Jacobians and Newton matrices.
+//!
+//! # Which variant, and why
+//!
+//! The history is the *modified divided-difference array* `D` of scipy's
+//! `bdf.py` (Shampine & Reichelt, "The MATLAB ODE Suite", SIAM J. Sci. Comput.
+//! 18, 1997, section 2): `D[j]` is the j-th backward difference of the solution
+//! on an equally spaced grid of spacing `h`, and a step-size change is a
+//! *quasi-constant* one: the interpolating polynomial is re-sampled on the new
+//! grid by `D <- (R U)^T D` ([`compute_r`], [`change_d`]). We chose this over
+//! CVODE's Nordsieck form because
+//!
+//! * the NDFs (kappa = -0.1850, -1/9, -0.0823, -0.0415, 0) are about 20 % more
+//!   accurate than the BDFs at orders 1-4 for the same step (Shampine &
+//!   Reichelt, Table 1) with nearly the same stability, so fewer steps for the
+//!   same digits;
+//! * the predictor, the Newton residual, the error estimate `C_k+1 * d` and the
+//!   estimates for orders k-1 and k+1 are all read directly from `D`, with no
+//!   extra vector (CVODE keeps a saved correction for the order-raise
+//!   estimate); the dense output is the same polynomial;
+//! * the fixed-leading-coefficient Nordsieck form has the same cost per step,
+//!   but its step-change rescaling is only stable for modest ratios, which is
+//!   why CVODE restricts changes; the difference array handles any ratio.
+//!
+//! On top of scipy's design come CVODE's economies (Hindmarsh et al., "SUNDIALS",
+//! ACM TOMS 31, 2005; `cvode.c`): the Newton matrix `I - c J` (c = h / alpha_k)
+//! is refactored only when c has moved by more than 30 % since the last
+//! factorization or every 20 steps (a stale factorization is corrected by the
+//! factor 2 / (1 + c / c_lu)); J is re-evaluated only after a convergence failure
+//! with a stale J or every 50 steps; the Newton iteration converges on the
+//! first iteration when the carried-over contraction rate allows it; and a step
+//! change (and order change) is made only when it gains at least 1.5x.
+//!
+//! Dense output on `[t_prev, t]` is the interpolating polynomial held by `D`.
+
+use nalgebra::allocator::Allocator;
+use nalgebra::{DefaultAllocator, Dim, OMatrix, OVector, U1};
+
+use crate::common::{finite_difference_jacobian, initial_step, rms_norm};
+use crate::error::FailureKind;
+use crate::options::{Atol, Options};
+use crate::problem::OdeProblem;
+use crate::solution::DenseSegment;
+use crate::stats::Stats;
+use crate::stepper::Stepper;
+
+/// Highest order of the NDF/BDF family used (orders 6+ are not zero-stable
+/// enough; scipy's `MAX_ORDER`).
+pub const MAX_ORDER: usize = 5;
+
+/// Number of difference vectors kept: orders 0..=k, the correction d
+/// (k+1) and its difference (k+2) for the order-raise estimate (scipy: `MAX_ORDER + 3`).
+const N_DIFF: usize = MAX_ORDER + 3;
+
+/// NDF coefficients kappa_k (Shampine & Reichelt 1997, Table 1; scipy `bdf.py`).
+/// kappa_5 = 0: order 5 is the plain BDF.
+pub const NDF_KAPPA: [f64; MAX_ORDER + 1] = [0.0, -0.1850, -1.0 / 9.0, -0.0823, -0.0415, 0.0];
+
+/// Largest number of simplified Newton iterations per attempt (CVODE's
+/// `NLS_MAXCOR` = 3; scipy's `NEWTON_MAXITER` = 4).
+pub const NEWTON_MAX_ITER: usize = 4;
+
+/// Newton convergence coefficient: the iteration error must be below this
+/// fraction of the local error tolerance (CVODE's `nlscoef` = 0.1, used as
+/// tq[4] = nlscoef / tq[2]).
+pub const NEWTON_TOL_COEF: f64 = 0.1;
+
+/// The carried-over contraction-rate estimate decays by this factor per
+/// iteration (CVODE's `CRDOWN`).
+pub const NEWTON_RATE_DECAY: f64 = 0.3;
+
+/// Smallest step-reduction factor after an error-test failure (scipy's `MIN_FACTOR`).
+pub const MIN_FACTOR: f64 = 0.2;
+
+/// Largest step-increase factor (scipy's `MAX_FACTOR`, CVODE's `ETAMX3`).
+pub const MAX_FACTOR: f64 = 10.0;
+
+/// Step and order are changed only if the step would grow by at least this
+/// ratio (CVODE's `THRESH`).
+pub const STEP_CHANGE_THRESHOLD: f64 = 1.5;
+
+/// Step reduction after a Newton convergence failure with a fresh Jacobian
+/// (CVODE's `ETACF`).
+pub const NEWTON_FAIL_FACTOR: f64 = 0.25;
+
+/// Refactor the Newton matrix when c = h / alpha_k has changed by more than this
+/// relative amount since the factorization (CVODE's `DGMAX`).
+pub const MAX_GAMMA_CHANGE: f64 = 0.3;
+
+/// Refactor the Newton matrix at least every this many steps (CVODE's `MSBP`).
+pub const LU_REFRESH_STEPS: usize = 20;
+
+/// Re-evaluate the Jacobian at least every this many steps (CVODE's `MSBJ`).
+pub const JAC_REFRESH_STEPS: usize = 50;
+
+/// Give up after this many Newton convergence failures in one step (CVODE's `MXNCF`).
+pub const MAX_NEWTON_FAILURES: usize = 10;
+
+/// After this many consecutive error-test failures in one step, drop to order 1
+/// (CVODE's `MXNEF1`).
+pub const ERROR_FAILURES_BEFORE_ORDER_ONE: usize = 3;
+
+/// Give up after this many error-test failures in one step (CVODE's `MXNEF`).
+pub const MAX_ERROR_FAILURES: usize = 20;
+
+/// Tuning constants of the BDF method; [`Default`] gives the cited values above.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BdfConfig {
+    /// Highest order used (1..=5).
+    pub max_order: usize,
+    /// Run at this order only (no order selection); for convergence tests.
+    pub fixed_order: Option<usize>,
+    /// Fixed step size: no error test and no step selection (the last step is
+    /// still clipped to `t_end`); for convergence tests.
+    pub fixed_step: Option<f64>,
+    /// kappa_k per order (index = order): [`NDF_KAPPA`] for the NDFs, zeros for plain BDFs.
+    pub kappa: [f64; MAX_ORDER + 1],
+    /// See [`NEWTON_MAX_ITER`].
+    pub newton_max_iter: usize,
+    /// See [`NEWTON_TOL_COEF`].
+    pub newton_tol_coef: f64,
+    /// See [`NEWTON_RATE_DECAY`].
+    pub newton_rate_decay: f64,
+    /// See [`MIN_FACTOR`].
+    pub min_factor: f64,
+    /// See [`MAX_FACTOR`].
+    pub max_factor: f64,
+    /// See [`STEP_CHANGE_THRESHOLD`].
+    pub step_change_threshold: f64,
+    /// See [`NEWTON_FAIL_FACTOR`].
+    pub newton_fail_factor: f64,
+    /// See [`MAX_GAMMA_CHANGE`].
+    pub max_gamma_change: f64,
+    /// See [`LU_REFRESH_STEPS`].
+    pub lu_refresh_steps: usize,
+    /// See [`JAC_REFRESH_STEPS`].
+    pub jac_refresh_steps: usize,
+    /// See [`MAX_NEWTON_FAILURES`].
+    pub max_newton_failures: usize,
+    /// See [`MAX_ERROR_FAILURES`].
+    pub max_error_failures: usize,
+}
+
+impl Default for BdfConfig {
+    fn default() -> Self {
+        BdfConfig {
+            max_order: MAX_ORDER,
+            fixed_order: None,
+            fixed_step: None,
+            kappa: NDF_KAPPA,
+            newton_max_iter: NEWTON_MAX_ITER,
+            newton_tol_coef: NEWTON_TOL_COEF,
+            newton_rate_decay: NEWTON_RATE_DECAY,
+            min_factor: MIN_FACTOR,
+            max_factor: MAX_FACTOR,
+            step_change_threshold: STEP_CHANGE_THRESHOLD,
+            newton_fail_factor: NEWTON_FAIL_FACTOR,
+            max_gamma_change: MAX_GAMMA_CHANGE,
+            lu_refresh_steps: LU_REFRESH_STEPS,
+            jac_refresh_steps: JAC_REFRESH_STEPS,
+            max_newton_failures: MAX_NEWTON_FAILURES,
+            max_error_failures: MAX_ERROR_FAILURES,
+        }
+    }
+}
+
+/// The NDF coefficients of scipy's `bdf.py`, index = order k:
+/// gamma_k = sum_{j<=k} 1/j, alpha_k = (1 - kappa_k) gamma_k (the Newton matrix
+/// is I - h/alpha_k J), and the error constants C_k = kappa_k gamma_k + 1/(k+1)
+/// (local error ~ C_k * nabla^{k+1} y).
+#[derive(Debug, Clone, Copy)]
+struct Coefficients {
+    gamma: [f64; MAX_ORDER + 1],
+    alpha: [f64; MAX_ORDER + 1],
+    error_const: [f64; MAX_ORDER + 1],
+}
+
+fn ndf_coefficients(kappa: &[f64; MAX_ORDER + 1]) -> Coefficients {
+    let mut gamma = [0.0; MAX_ORDER + 1];
+    for k in 1..=MAX_ORDER {
+        gamma[k] = gamma[k - 1] + 1.0 / k as f64;
+    }
+    let mut alpha = [0.0; MAX_ORDER + 1];
+    let mut error_const = [0.0; MAX_ORDER + 1];
+    for k in 0..=MAX_ORDER {
+        alpha[k] = (1.0 - kappa[k]) * gamma[k];
+        error_const[k] = kappa[k] * gamma[k] + 1.0 / (k as f64 + 1.0);
+    }
+    Coefficients {
+        gamma,
+        alpha,
+        error_const,
+    }
+}
+
+/// A small square matrix for the difference-array transforms (order <= 5).
+type Small = [[f64; MAX_ORDER + 2]; MAX_ORDER + 2];
+
+/// scipy's `compute_R`: the (order+1) x (order+1) matrix that maps the
+/// differences on a grid of spacing h to the grid of spacing `factor * h`
+/// (Shampine & Reichelt 1997, eq. (2.5)): R[0][j] = 1 and
+/// R[i][j] = R[i-1][j] * (i - 1 - factor * j) / i.
+pub fn compute_r(order: usize, factor: f64) -> [[f64; MAX_ORDER + 2]; MAX_ORDER + 2] {
+    let mut r: Small = [[0.0; MAX_ORDER + 2]; MAX_ORDER + 2];
+    for j in 0..=order {
+        r[0][j] = 1.0;
+    }
+    for i in 1..=order {
+        for j in 1..=order {
+            r[i][j] = r[i - 1][j] * (i as f64 - 1.0 - factor * j as f64) / i as f64;
+        }
+    }
+    r
+}
+
+/// scipy's `change_D`: re-samples the interpolating polynomial held by
+/// `diff[0..=order]` on a grid whose spacing is `factor` times the old one:
+/// D <- (R U)^T D with R = compute_r(order, factor), U = compute_r(order, 1).
+pub fn change_d<D: Dim>(diff: &mut [OVector<f64, D>], order: usize, factor: f64)
+where
+    DefaultAllocator: Allocator<D>,
+{
+    let r = compute_r(order, factor);
+    let u = compute_r(order, 1.0);
+    let mut ru: Small = [[0.0; MAX_ORDER + 2]; MAX_ORDER + 2];
+    for i in 0..=order {
+        for j in 0..=order {
+            let mut s = 0.0;
+            for l in 0..=order {
+                s += r[i][l] * u[l][j];
+            }
+            ru[i][j] = s;
+        }
+    }
+    // Column 0 of R U is e_0, so D[0] is unchanged; update D[1..=order].
+    let n = diff[0].len();
+    let mut old = [0.0; MAX_ORDER + 2];
+    for c in 0..n {
+        for m in 1..=order {
+            old[m] = diff[m][c];
+        }
+        let d0 = diff[0][c];
+        for j in 1..=order {
+            let mut s = ru[0][j] * d0;
+            for m in 1..=order {
+                s += ru[m][j] * old[m];
+            }
+            diff[j][c] = s;
+        }
+    }
+}
+
+/// In-place LU factorization with partial pivoting (LAPACK `dgetrf` layout: unit
+/// lower L below the diagonal, U on and above it, row interchanges in `piv`).
+/// Returns false if a pivot is zero or not finite.
+pub fn lu_factor<D: Dim>(a: &mut OMatrix<f64, D, D>, piv: &mut OVector<usize, D>) -> bool
+where
+    DefaultAllocator: Allocator<D, D> + Allocator<D>,
+{
+    let n = a.nrows();
+    for k in 0..n {
+        let mut p = k;
+        let mut max = a[(k, k)].abs();
+        for i in k + 1..n {
+            let v = a[(i, k)].abs();
+            if v > max {
+                max = v;
+                p = i;
+            }
+        }
+        piv[k] = p;
+        if max == 0.0 || !max.is_finite() {
+            return false;
+        }
+        if p != k {
+            a.swap_rows(k, p);
+        }
+        let inv = 1.0 / a[(k, k)];
+        for i in k + 1..n {
+            a[(i, k)] *= inv;
+        }
+        for j in k + 1..n {
+            let akj = a[(k, j)];
+            if akj != 0.0 {
+                for i in k + 1..n {
+                    let lik = a[(i, k)];
+                    a[(i, j)] -= lik * akj;
+                }
+            }
+        }
+    }
+    true
+}
+
+/// Solves A x = b in place with the factors of [`lu_factor`].
+pub fn lu_solve<D: Dim>(lu: &OMatrix<f64, D, D>, piv: &OVector<usize, D>, b: &mut OVector<f64, D>)
+where
+    DefaultAllocator: Allocator<D, D> + Allocator<D>,
+{
+    let n = b.len();
+    for k in 0..n {
+        let p = piv[k];
+        if p != k {
+            b.swap_rows(k, p);
+        }
+    }
+    for j in 0..n {
+        let bj = b[j];
+        if bj != 0.0 {
+            for i in j + 1..n {
+                b[i] -= lu[(i, j)] * bj;
+            }
+        }
+    }
+    for j in (0..n).rev() {
+        b[j] /= lu[(j, j)];
+        let bj = b[j];
+        if bj != 0.0 {
+            for i in 0..j {
+                b[i] -= lu[(i, j)] * bj;
+            }
+        }
+    }
+}
+
+/// scale_i = atol_i + rtol * |y_i|.
+fn weights<D: Dim>(
+    y: &OVector<f64, D>,
+    atol: &OVector<f64, D>,
+    rtol: f64,
+    scale: &mut OVector<f64, D>,
+) where
+    DefaultAllocator: Allocator<D>,
+{
+    for i in 0..y.len() {
+        scale[i] = atol[i] + rtol * y[i].abs();
+    }
+}
+
+fn all_finite<D: Dim>(x: &OVector<f64, D>) -> bool
+where
+    DefaultAllocator: Allocator<D>,
+{
+    x.iter().all(|v| v.is_finite())
+}
+
+/// Ten units in the last place of t (scipy's `min_step`).
+fn min_step(t: f64) -> f64 {
+    10.0 * (t.abs().next_up() - t.abs())
+}
+
+/// Outcome of one simplified-Newton solve.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Newton {
+    Converged { iterations: usize },
+    Failed,
+}
+
+/// Variable-order, variable-step NDF/BDF stepper (see the module doc).
+pub struct Bdf<D: Dim>
+where
+    DefaultAllocator: Allocator<D> + Allocator<D, D>,
+{
+    coef: Coefficients,
+    settings: BdfConfig,
+    rtol: f64,
+    atol: OVector<f64, D>,
+    max_steps: usize,
+    h_max: f64,
+    t: f64,
+    t_prev: f64,
+    t_end: f64,
+    direction: f64,
+    /// |h| of the grid that `diff` refers to (scipy's invariant).
+    h_abs: f64,
+    order: usize,
+    n_equal_steps: usize,
+    /// The modified divided differences D[0..N_DIFF]; D[0] = y_n.
+    diff: [OVector<f64, D>; N_DIFF],
+    y_predict: OVector<f64, D>,
+    psi: OVector<f64, D>,
+    /// The Newton correction y_new - y_predict (= nabla^{k+1} y_n after acceptance).
+    d: OVector<f64, D>,
+    y_new: OVector<f64, D>,
+    dy: OVector<f64, D>,
+    f: OVector<f64, D>,
+    f_predict: OVector<f64, D>,
+    scale: OVector<f64, D>,
+    work_y: OVector<f64, D>,
+    work_f: OVector<f64, D>,
+    jac: OMatrix<f64, D, D>,
+    lu: OMatrix<f64, D, D>,
+    piv: OVector<usize, D>,
+    /// c = h / alpha_k of the current factorization.
+    c_lu: f64,
+    lu_valid: bool,
+    jac_valid: bool,
+    /// Whether `jac` was evaluated during the current step.
+    jac_current: bool,
+    /// Whether the problem supplies an analytic Jacobian (learned on first use).
+    analytic_jac: Option<bool>,
+    steps_since_lu: usize,
+    steps_since_jac: usize,
+    /// Carried-over Newton contraction-rate estimate (CVODE's `crate`).
+    newton_rate: f64,
+    stats: Stats,
+}
+
+impl<D: Dim> Bdf<D>
+where
+    DefaultAllocator: Allocator<D> + Allocator<D, D>,
+{
+    /// A BDF stepper at (t0, y0) toward t_end with the default [`BdfConfig`].
+    pub fn new<P: OdeProblem<D>>(
+        problem: &mut P,
+        t0: f64,
+        y0: OVector<f64, D>,
+        t_end: f64,
+        options: &Options,
+    ) -> Result<Self, FailureKind> {
+        Self::with_config(problem, t0, y0, t_end, options, BdfConfig::default())
+    }
+
+    /// A BDF stepper with explicit tuning constants.
+    pub fn with_config<P: OdeProblem<D>>(
+        problem: &mut P,
+        t0: f64,
+        y0: OVector<f64, D>,
+        t_end: f64,
+        options: &Options,
+        config: BdfConfig,
+    ) -> Result<Self, FailureKind> {
+        validate(&y0, t0, t_end, options, &config)?;
+        let (nrows, _) = y0.shape_generic();
+        let zeros = || OVector::<f64, D>::zeros_generic(nrows, U1);
+        let mut atol = zeros();
+        for i in 0..y0.len() {
+            atol[i] = options.atol.get(i);
+        }
+        let direction = if t_end > t0 { 1.0 } else { -1.0 };
+        let span = (t_end - t0).abs();
+        let h_max = options.h_max.unwrap_or(f64::INFINITY).min(span);
+
+        let mut stats = Stats::default();
+        let mut f0 = zeros();
+        problem.rhs(t0, &y0, &mut f0);
+        stats.rhs_evals += 1;
+        if !all_finite(&f0) {
+            return Err(FailureKind::NonFinite);
+        }
+        let h_abs = if let Some(h) = config.fixed_step {
+            h.abs()
+        } else if let Some(h0) = options.h0 {
+            h0.abs()
+        } else {
+            stats.rhs_evals += 1;
+            initial_step(
+                problem,
+                t0,
+                &y0,
+                &f0,
+                direction,
+                1,
+                options.rtol,
+                &options.atol,
+                span,
+            )
+        }
+        .min(h_max);
+
+        let mut diff: [OVector<f64, D>; N_DIFF] = std::array::from_fn(|_| zeros());
+        diff[0].copy_from(&y0);
+        diff[1].copy_from(&f0);
+        diff[1] *= h_abs * direction;
+        let order = config.fixed_order.unwrap_or(1);
+
+        Ok(Bdf {
+            coef: ndf_coefficients(&config.kappa),
+            settings: config,
+            rtol: options.rtol,
+            atol,
+            max_steps: options.max_steps,
+            h_max,
+            t: t0,
+            t_prev: t0,
+            t_end,
+            direction,
+            h_abs,
+            order,
+            n_equal_steps: 0,
+            diff,
+            y_predict: zeros(),
+            psi: zeros(),
+            d: zeros(),
+            y_new: zeros(),
+            dy: zeros(),
+            f: zeros(),
+            f_predict: zeros(),
+            scale: zeros(),
+            work_y: zeros(),
+            work_f: zeros(),
+            jac: OMatrix::<f64, D, D>::zeros_generic(nrows, nrows),
+            lu: OMatrix::<f64, D, D>::zeros_generic(nrows, nrows),
+            piv: OVector::<usize, D>::from_element_generic(nrows, U1, 0),
+            c_lu: 0.0,
+            lu_valid: false,
+            jac_valid: false,
+            jac_current: false,
+            analytic_jac: None,
+            steps_since_lu: 0,
+            steps_since_jac: 0,
+            newton_rate: 1.0,
+            stats,
+        })
+    }
+
+    /// Replaces the starting history by exact (or accurate) back values on an
+    /// equally spaced grid: `history[j]` = y(t0 - j h) for j = 0..=k, so the
+    /// method can run at order k from the first step (convergence tests).
+    /// Sets the order to k (or the fixed order, which must be <= k) and the step to |h|.
+    pub fn set_history(&mut self, h: f64, history: &[OVector<f64, D>]) -> Result<(), FailureKind> {
+        let k = history.len().saturating_sub(1);
+        if k == 0 || k > MAX_ORDER || h == 0.0 || !h.is_finite() {
+            return Err(FailureKind::InvalidInput(
+                "history needs 2..=6 values and h != 0",
+            ));
+        }
+        let order = self.settings.fixed_order.unwrap_or(k);
+        if order > k {
+            return Err(FailureKind::InvalidInput(
+                "history shorter than the fixed order needs",
+            ));
+        }
+        // Backward differences nabla^j y_0 by repeated differencing of the table.
+        let mut table: Vec<OVector<f64, D>> = history.to_vec();
+        for v in self.diff.iter_mut() {
+            v.fill(0.0);
+        }
+        self.diff[0].copy_from(&table[0]);
+        for j in 1..=k {
+            for i in 0..=k - j {
+                let next = table[i + 1].clone();
+                table[i] -= next;
+            }
+            self.diff[j].copy_from(&table[0]);
+        }
+        self.h_abs = h.abs().min(self.h_max);
+        if self.h_abs != h.abs() {
+            change_d(&mut self.diff, k, self.h_abs / h.abs());
+        }
+        self.order = order;
+        self.n_equal_steps = k;
+        Ok(())
+    }
+
+    /// The current order.
+    pub fn order(&self) -> usize {
+        self.order
+    }
+
+    /// The current step size |h| (the next step's, unless it is clipped).
+    pub fn h_abs(&self) -> f64 {
+        self.h_abs
+    }
+
+    /// Evaluates the Jacobian at (t, y_predict), analytic if the problem has one.
+    fn evaluate_jacobian<P: OdeProblem<D>>(&mut self, problem: &mut P, t: f64) {
+        let analytic = match self.analytic_jac {
+            Some(false) => false,
+            _ => {
+                let ok = problem.jacobian(t, &self.y_predict, &mut self.jac);
+                self.analytic_jac = Some(ok);
+                ok
+            }
+        };
+        if !analytic {
+            self.stats.rhs_evals += finite_difference_jacobian(
+                problem,
+                t,
+                &self.y_predict,
+                &self.f_predict,
+                &mut self.work_y,
+                &mut self.work_f,
+                &mut self.jac,
+            );
+        }
+        self.stats.jacobian_evals += 1;
+        self.jac_valid = true;
+        self.jac_current = true;
+        self.steps_since_jac = 0;
+    }
+
+    /// Factors I - c J into `lu`. Returns false if singular.
+    fn factor_newton_matrix(&mut self, c: f64) -> bool {
+        self.lu.copy_from(&self.jac);
+        self.lu *= -c;
+        for i in 0..self.lu.nrows() {
+            self.lu[(i, i)] += 1.0;
+        }
+        self.stats.lu_decompositions += 1;
+        self.steps_since_lu = 0;
+        self.c_lu = c;
+        self.newton_rate = 1.0;
+        self.lu_valid = lu_factor(&mut self.lu, &mut self.piv);
+        self.lu_valid
+    }
+
+    /// scipy's `solve_bdf_system` with CVODE's convergence test: solves
+    /// d - c f(t_new, y_predict + d) + psi = 0 by simplified Newton with the
+    /// current factorization of I - c_lu J. `f_predict` holds f(t_new, y_predict).
+    fn solve_bdf_system<P: OdeProblem<D>>(
+        &mut self,
+        problem: &mut P,
+        t_new: f64,
+        c: f64,
+        tol: f64,
+    ) -> Newton {
+        let gamma_ratio = c / self.c_lu;
+        let correction = if gamma_ratio != 1.0 {
+            2.0 / (1.0 + gamma_ratio)
+        } else {
+            1.0
+        };
+        self.y_new.copy_from(&self.y_predict);
+        self.d.fill(0.0);
+        let max_iter = self.settings.newton_max_iter;
+        let mut dy_norm_old = 0.0;
+        for m in 0..max_iter {
+            let f = if m == 0 {
+                &self.f_predict
+            } else {
+                problem.rhs(t_new, &self.y_new, &mut self.f);
+                self.stats.rhs_evals += 1;
+                if !all_finite(&self.f) {
+                    return Newton::Failed;
+                }
+                &self.f
+            };
+            // dy = (I - c_lu J)^-1 (c f - psi - d) * correction
+            for i in 0..self.dy.len() {
+                self.dy[i] = c * f[i] - self.psi[i] - self.d[i];
+            }
+            lu_solve(&self.lu, &self.piv, &mut self.dy);
+            if correction != 1.0 {
+                self.dy *= correction;
+            }
+            self.stats.newton_iterations += 1;
+            let dy_norm = rms_norm(&self.dy, &self.scale);
+            if !dy_norm.is_finite() {
+                return Newton::Failed;
+            }
+            let mut rate = 0.0;
+            if m > 0 {
+                rate = dy_norm / dy_norm_old;
+                self.newton_rate = (self.settings.newton_rate_decay * self.newton_rate).max(rate);
+                // Divergence, or too slow to converge in the iterations left (scipy).
+                if rate >= 1.0 || rate.powi((max_iter - m) as i32) / (1.0 - rate) * dy_norm > tol {
+                    return Newton::Failed;
+                }
+            }
+            self.y_new += &self.dy;
+            self.d += &self.dy;
+            let converged = dy_norm == 0.0
+                || if m == 0 {
+                    dy_norm * self.newton_rate.min(1.0) <= tol
+                } else {
+                    rate / (1.0 - rate) * dy_norm <= tol
+                };
+            if converged {
+                return Newton::Converged { iterations: m + 1 };
+            }
+            dy_norm_old = dy_norm;
+        }
+        Newton::Failed
+    }
+
+    /// Predictor y_predict = sum_{j<=k} D[j], psi = sum_{1<=j<=k} gamma_j D[j] / alpha_k
+    /// and the Newton weights from y_predict.
+    fn predict(&mut self) {
+        let k = self.order;
+        let gamma = &self.coef.gamma;
+        let inv_alpha = 1.0 / self.coef.alpha[k];
+        for i in 0..self.y_predict.len() {
+            let mut yp = self.diff[0][i];
+            let mut ps = 0.0;
+            for j in 1..=k {
+                let dj = self.diff[j][i];
+                yp += dj;
+                ps += gamma[j] * dj;
+            }
+            self.y_predict[i] = yp;
+            self.psi[i] = ps * inv_alpha;
+            self.scale[i] = self.atol[i] + self.rtol * yp.abs();
+        }
+    }
+
+    /// Rescales the history to a step `factor` times the current one.
+    fn rescale(&mut self, factor: f64) {
+        change_d(&mut self.diff, self.order, factor);
+        self.h_abs *= factor;
+        self.n_equal_steps = 0;
+    }
+
+    /// Newton on the current attempt with CVODE's refresh rules; `Failed` means
+    /// it did not converge even with a fresh Jacobian.
+    fn newton_with_refresh<P: OdeProblem<D>>(
+        &mut self,
+        problem: &mut P,
+        t_new: f64,
+        c: f64,
+    ) -> Newton {
+        let tol = self.settings.newton_tol_coef / self.coef.error_const[self.order];
+        let mut force_lu = false;
+        loop {
+            let gamma_change = (c / self.c_lu - 1.0).abs();
+            if force_lu
+                || !self.lu_valid
+                || gamma_change > self.settings.max_gamma_change
+                || self.steps_since_lu >= self.settings.lu_refresh_steps
+            {
+                if !self.jac_current
+                    && (!self.jac_valid || self.steps_since_jac >= self.settings.jac_refresh_steps)
+                {
+                    self.evaluate_jacobian(problem, t_new);
+                }
+                if !self.factor_newton_matrix(c) {
+                    if self.jac_current {
+                        return Newton::Failed;
+                    }
+                    self.evaluate_jacobian(problem, t_new);
+                    force_lu = true;
+                    continue;
+                }
+            }
+            let result = self.solve_bdf_system(problem, t_new, c, tol);
+            if result != Newton::Failed || self.jac_current {
+                return result;
+            }
+            self.evaluate_jacobian(problem, t_new);
+            force_lu = true;
+        }
+    }
+
+    /// Order and step selection after n_equal_steps >= order + 1 equal steps
+    /// (scipy): estimates for orders k-1, k, k+1 from D, best step factor.
+    fn select_order_and_step(&mut self, error_norm: f64, safety: f64) {
+        let k = self.order;
+        let ec = &self.coef.error_const;
+        let max_order = self.settings.max_order;
+        // Weights from y_new (= D[0] now), as for the error test.
+        let error_m = if k > 1 && self.settings.fixed_order.is_none() {
+            ec[k - 1] * rms_norm(&self.diff[k], &self.scale)
+        } else {
+            f64::INFINITY
+        };
+        let error_p = if k < max_order && self.settings.fixed_order.is_none() {
+            ec[k + 1] * rms_norm(&self.diff[k + 2], &self.scale)
+        } else {
+            f64::INFINITY
+        };
+        let factor_of = |e: f64, q: usize| e.powf(-1.0 / (q as f64 + 1.0));
+        let fm = if k > 1 {
+            factor_of(error_m, k - 1)
+        } else {
+            0.0
+        };
+        let f0 = factor_of(error_norm, k);
+        let fp = factor_of(error_p, k + 1);
+        let (mut best, mut new_order) = (f0, k);
+        if fm > best {
+            best = fm;
+            new_order = k - 1;
+        }
+        if fp > best {
+            best = fp;
+            new_order = k + 1;
+        }
+        let factor = (safety * best).min(self.settings.max_factor);
+        if factor >= self.settings.step_change_threshold {
+            self.order = new_order;
+            self.rescale(factor);
+        }
+    }
+}
+
+fn validate<D: Dim>(
+    y0: &OVector<f64, D>,
+    t0: f64,
+    t_end: f64,
+    options: &Options,
+    config: &BdfConfig,
+) -> Result<(), FailureKind>
+where
+    DefaultAllocator: Allocator<D>,
+{
+    if !(t0.is_finite() && t_end.is_finite()) || t0 == t_end {
+        return Err(FailureKind::InvalidInput(
+            "the span must be finite and non-empty",
+        ));
+    }
+    if !all_finite(y0) {
+        return Err(FailureKind::InvalidInput("y0 is not finite"));
+    }
+    if !(options.rtol.is_finite() && options.rtol >= 0.0) {
+        return Err(FailureKind::InvalidInput("rtol must be finite and >= 0"));
+    }
+    match &options.atol {
+        Atol::Scalar(a) if !(a.is_finite() && *a >= 0.0) => {
+            return Err(FailureKind::InvalidInput("atol must be finite and >= 0"));
+        }
+        Atol::Vector(v)
+            if v.len() != y0.len() || v.iter().any(|a| !(a.is_finite() && *a >= 0.0)) =>
+        {
+            return Err(FailureKind::InvalidInput(
+                "atol needs one finite value >= 0 per component",
+            ));
+        }
+        _ => {}
+    }
+    if matches!(options.h0, Some(h) if !(h.is_finite() && h != 0.0))
+        || matches!(options.h_max, Some(h) if !(h.is_finite() && h > 0.0))
+    {
+        return Err(FailureKind::InvalidInput(
+            "h0 and h_max must be finite and positive",
+        ));
+    }
+    if !(1..=MAX_ORDER).contains(&config.max_order)
+        || matches!(config.fixed_order, Some(k) if !(1..=MAX_ORDER).contains(&k))
+    {
+        return Err(FailureKind::InvalidInput("BDF orders must be in 1..=5"));
+    }
+    if matches!(config.fixed_step, Some(h) if !(h.is_finite() && h != 0.0)) {
+        return Err(FailureKind::InvalidInput(
+            "fixed_step must be finite and non-zero",
+        ));
+    }
+    if config.newton_max_iter == 0 {
+        return Err(FailureKind::InvalidInput("newton_max_iter must be >= 1"));
+    }
+    Ok(())
+}
+
+impl<D: Dim> Stepper<D> for Bdf<D>
+where
+    DefaultAllocator: Allocator<D> + Allocator<D, D>,
+{
+    fn step<P: OdeProblem<D>>(&mut self, problem: &mut P) -> Result<(), FailureKind> {
+        if self.t == self.t_end {
+            return Ok(());
+        }
+        let t = self.t;
+        let min_h = min_step(t);
+        if self.h_abs > self.h_max {
+            let factor = self.h_max / self.h_abs;
+            self.rescale(factor);
+        } else if self.h_abs < min_h {
+            let factor = min_h / self.h_abs;
+            self.rescale(factor);
+        }
+        self.jac_current = false;
+        let fixed_step = self.settings.fixed_step.is_some();
+        let mut newton_failures = 0;
+        let mut error_failures = 0;
+
+        let (t_new, newton_iterations, error_norm) = loop {
+            if self.stats.steps() >= self.max_steps {
+                return Err(FailureKind::TooManySteps {
+                    max_steps: self.max_steps,
+                });
+            }
+            if self.h_abs < min_h {
+                return Err(FailureKind::StepSizeTooSmall { h: self.h_abs });
+            }
+            let mut t_new = t + self.direction * self.h_abs;
+            if self.direction * (t_new - self.t_end) >= 0.0 {
+                t_new = self.t_end;
+                let factor = (t_new - t).abs() / self.h_abs;
+                if factor != 1.0 {
+                    self.rescale(factor);
+                }
+            }
+            let h = t_new - t;
+            let c = h / self.coef.alpha[self.order];
+            self.predict();
+
+            problem.rhs(t_new, &self.y_predict, &mut self.f_predict);
+            self.stats.rhs_evals += 1;
+            let newton = if all_finite(&self.f_predict) {
+                self.newton_with_refresh(problem, t_new, c)
+            } else {
+                Newton::Failed
+            };
+            let iterations = match newton {
+                Newton::Converged { iterations } => iterations,
+                Newton::Failed => {
+                    self.stats.rejected_steps += 1;
+                    newton_failures += 1;
+                    if newton_failures >= self.settings.max_newton_failures {
+                        return Err(FailureKind::NewtonFailure);
+                    }
+                    if fixed_step {
+                        return Err(FailureKind::NewtonFailure);
+                    }
+                    self.rescale(self.settings.newton_fail_factor);
+                    continue;
+                }
+            };
+
+            // Error test with weights from y_new: C_{k+1} * ||d||.
+            weights(&self.y_new, &self.atol, self.rtol, &mut self.scale);
+            let error_norm = self.coef.error_const[self.order] * rms_norm(&self.d, &self.scale);
+            if fixed_step || error_norm <= 1.0 {
+                break (t_new, iterations, error_norm);
+            }
+            self.stats.rejected_steps += 1;
+            error_failures += 1;
+            if error_failures >= self.settings.max_error_failures {
+                return Err(FailureKind::StepSizeTooSmall { h: self.h_abs });
+            }
+            let safety = newton_safety(iterations, self.settings.newton_max_iter);
+            let factor = if error_norm.is_finite() {
+                (safety * error_norm.powf(-1.0 / (self.order as f64 + 1.0)))
+                    .max(self.settings.min_factor)
+            } else {
+                self.settings.min_factor
+            };
+            self.rescale(factor);
+            if error_failures >= ERROR_FAILURES_BEFORE_ORDER_ONE
+                && self.order > 1
+                && self.settings.fixed_order.is_none()
+            {
+                // Repeated failures: the history is not trustworthy; fall back to order 1.
+                self.order = 1;
+            }
+        };
+
+        // Accept: D[k+2] = d - D[k+1], D[k+1] = d, D[i] += D[i+1] for i = k..0.
+        let k = self.order;
+        {
+            let (head, tail) = self.diff.split_at_mut(k + 2);
+            tail[0].copy_from(&self.d);
+            tail[0] -= &head[k + 1];
+            head[k + 1].copy_from(&self.d);
+        }
+        for i in (0..=k).rev() {
+            let (head, tail) = self.diff.split_at_mut(i + 1);
+            head[i] += &tail[0];
+        }
+        if !all_finite(&self.diff[0]) {
+            return Err(FailureKind::NonFinite);
+        }
+        self.t_prev = t;
+        self.t = t_new;
+        self.stats.accepted_steps += 1;
+        self.n_equal_steps += 1;
+        self.steps_since_lu += 1;
+        self.steps_since_jac += 1;
+
+        if !fixed_step && self.n_equal_steps > k {
+            let safety = newton_safety(newton_iterations, self.settings.newton_max_iter);
+            self.select_order_and_step(error_norm, safety);
+        }
+        Ok(())
+    }
+
+    fn t(&self) -> f64 {
+        self.t
+    }
+
+    fn t_prev(&self) -> f64 {
+        self.t_prev
+    }
+
+    fn y(&self) -> &OVector<f64, D> {
+        &self.diff[0]
+    }
+
+    /// scipy's `BdfDenseOutput`: y(t) = D[0] + sum_j D[j] prod_{m<j} (t - t_n + m h) / ((m+1) h).
+    fn dense_into(&self, t: f64, out: &mut OVector<f64, D>) {
+        let h = self.direction * self.h_abs;
+        out.copy_from(&self.diff[0]);
+        let mut p = 1.0;
+        for j in 1..=self.order {
+            let m = (j - 1) as f64;
+            p *= (t - self.t + m * h) / ((m + 1.0) * h);
+            out.axpy(p, &self.diff[j], 1.0);
+        }
+    }
+
+    /// The dense polynomial in powers of s = (t - t_n) / (t_n - t_{n-1}):
+    /// with r = (t_n - t_{n-1}) / h, the j-th basis term is prod_{m<j} (r s + m) / (m + 1).
+    fn dense_segment(&self) -> DenseSegment<D> {
+        let big_h = self.t - self.t_prev;
+        let k = if big_h == 0.0 { 0 } else { self.order };
+        let r = big_h / (self.direction * self.h_abs);
+        // basis[j][p]: coefficient of s^p in the j-th basis polynomial.
+        let mut basis = [[0.0; MAX_ORDER + 2]; MAX_ORDER + 2];
+        basis[0][0] = 1.0;
+        for j in 1..=k {
+            let m = (j - 1) as f64;
+            for p in 0..=j {
+                let shift = if p < j { basis[j - 1][p] * m } else { 0.0 };
+                let times_s = if p > 0 { basis[j - 1][p - 1] * r } else { 0.0 };
+                basis[j][p] = (shift + times_s) / (m + 1.0);
+            }
+        }
+        let coeffs = (0..=k)
+            .map(|p| {
+                let mut c = self.diff[0].clone() * basis[0][p];
+                for (j, row) in basis.iter().enumerate().take(k + 1).skip(1) {
+                    c.axpy(row[p], &self.diff[j], 1.0);
+                }
+                c
+            })
+            .collect();
+        DenseSegment {
+            t_start: self.t_prev,
+            t_end: self.t,
+            coeffs,
+        }
+    }
+
+    fn stats(&self) -> &Stats {
+        &self.stats
+    }
+}
+
+/// scipy's step safety factor, smaller when Newton needed more iterations:
+/// 0.9 (2 m + 1) / (2 m + iterations), m = the iteration limit.
+fn newton_safety(iterations: usize, max_iter: usize) -> f64 {
+    0.9 * (2 * max_iter + 1) as f64 / (2 * max_iter + iterations) as f64
+}
