@@ -702,6 +702,11 @@ impl Parser {
                 self.expect(&Tok::RParen, "')' to close '('")?;
                 Ok(e)
             }
+            // `name =` starts the next block entry: the value is incomplete.
+            Tok::Ident(name) if self.peek2_tok() == Some(&Tok::Eq) => Err(Diag::new(
+                span,
+                format!("expected an expression, found key `{name}`"),
+            )),
             Tok::Ident(name) => {
                 self.bump();
                 if self.peek_tok() != &Tok::LParen {

@@ -4,7 +4,7 @@
 use crate::ast::*;
 use crate::error::Diag;
 use crate::parser::{Item, Parsed};
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 
 /// Checks `p` and builds the model, or returns every problem found.
 pub(crate) fn validate(p: Parsed, source: &str) -> Result<Model, Vec<Diag>> {
@@ -130,28 +130,42 @@ fn check_required_items(p: &Parsed, errs: &mut Vec<Diag>) {
     }
 }
 
-/// Every expression with a phrase naming it in messages.
-fn expressions(p: &Parsed) -> Vec<(String, &Expr)> {
+/// Every expression with a phrase naming it in messages and where its value
+/// was written.
+fn expressions(p: &Parsed) -> Vec<(String, &Expr, Span)> {
     let mut out = Vec::new();
-    if let Some((g, _)) = &p.gravity {
-        out.extend(g.iter().map(|e| ("gravity".to_string(), e)));
+    if let Some((g, span)) = &p.gravity {
+        out.extend(g.iter().map(|e| ("gravity".to_string(), e, *span)));
     }
-    for b in p.bodies.iter().map(|b| &b.value) {
-        out.push((format!("the mass of body `{}`", b.name), &b.mass));
-        out.push((format!("the inertia of body `{}`", b.name), &b.inertia));
+    for item in &p.bodies {
+        let (b, s) = (&item.value, item.value.span);
+        out.push((
+            format!("the mass of body `{}`", b.name),
+            &b.mass,
+            item.at("mass", s),
+        ));
+        let inertia = format!("the inertia of body `{}`", b.name);
+        out.push((inertia, &b.inertia, item.at("inertia", s)));
         for e in &b.com {
-            out.push((format!("the com of body `{}`", b.name), e));
+            out.push((
+                format!("the com of body `{}`", b.name),
+                e,
+                item.at("com", s),
+            ));
         }
     }
-    for j in p.joints.iter().map(|j| &j.value) {
+    for item in &p.joints {
+        let (j, s) = (&item.value, item.value.span);
         for e in &j.location {
-            out.push((format!("`at` of joint `{}`", j.name), e));
+            out.push((format!("`at` of joint `{}`", j.name), e, item.at("at", s)));
         }
-        out.push((format!("the offset of joint `{}`", j.name), &j.offset));
+        let offset = format!("the offset of joint `{}`", j.name);
+        out.push((offset, &j.offset, item.at("offset", s)));
     }
-    for q in p.points.iter().map(|q| &q.value) {
+    for item in &p.points {
+        let (q, s) = (&item.value, item.value.span);
         for e in &q.location {
-            out.push((format!("`at` of point `{}`", q.name), e));
+            out.push((format!("`at` of point `{}`", q.name), e, item.at("at", s)));
         }
     }
     out
@@ -160,12 +174,12 @@ fn expressions(p: &Parsed) -> Vec<(String, &Expr)> {
 /// Names in expressions must be parameters (or `pi`); coordinates and speeds
 /// get their own message because expressions are constant.
 fn check_expressions(p: &Parsed, errs: &mut Vec<Diag>) {
-    let params: Vec<&str> = p.parameters.iter().map(|x| x.name.as_str()).collect();
-    for (what, e) in expressions(p) {
+    let params: HashSet<&str> = p.parameters.iter().map(|x| x.name.as_str()).collect();
+    for (what, e, _) in expressions(p) {
         let mut names = Vec::new();
         e.names(&mut names);
         for (name, span) in names {
-            if params.contains(&name.as_str()) {
+            if params.contains(name.as_str()) {
                 continue;
             }
             let msg = match variable_owner(p, &name) {
@@ -173,7 +187,8 @@ fn check_expressions(p: &Parsed, errs: &mut Vec<Diag>) {
                     "`{name}` in {what} is the {role} of joint `{joint}`: expressions are constant and may use only parameters"
                 ),
                 None => {
-                    let hint = suggestion(&name, params.iter().copied().chain(["pi"]));
+                    let names = p.parameters.iter().map(|x| x.name.as_str());
+                    let hint = suggestion(&name, names.chain(["pi"]));
                     format!("unknown parameter `{name}` in {what}{hint}")
                 }
             };
@@ -300,31 +315,60 @@ fn check_tree(p: &Parsed, errs: &mut Vec<Diag>) {
 /// Reports each loop of parent links once, at the joint of its first body in
 /// file order. Self-loops were reported already.
 fn check_cycles(p: &Parsed, parent_joint: &HashMap<&str, &Item<Joint>>, errs: &mut Vec<Diag>) {
-    let mut reported: Vec<&str> = Vec::new();
+    let order: HashMap<&str, usize> = p
+        .bodies
+        .iter()
+        .enumerate()
+        .map(|(i, b)| (b.value.name.as_str(), i))
+        .rev() // the first of duplicate names wins
+        .collect();
+    // Bodies on the current walk are `OnPath`; finished ones `Done`, so each
+    // body is walked once.
+    #[derive(PartialEq)]
+    enum State {
+        OnPath,
+        Done,
+    }
+    let mut state: HashMap<&str, State> = HashMap::new();
     for b in p.bodies.iter().map(|b| b.value.name.as_str()) {
-        let mut path: Vec<&str> = vec![b];
+        let mut path: Vec<&str> = Vec::new();
         let mut cur = b;
-        while let Some(j) = parent_joint.get(cur) {
-            let parent = j.value.parent.as_str();
-            if let Some(k) = path.iter().position(|x| *x == parent) {
-                let ring = &path[k..];
-                if ring.len() > 1 && !ring.iter().any(|x| reported.contains(x)) {
-                    reported.extend(ring.iter().copied());
-                    errs.push(cycle_diag(p, ring, parent_joint));
+        while cur != GROUND {
+            match state.get(cur) {
+                Some(State::Done) => break,
+                Some(State::OnPath) => {
+                    let k = path.iter().position(|x| *x == cur).unwrap_or(0);
+                    let ring = &path[k..];
+                    if ring.len() > 1 {
+                        errs.push(cycle_diag(ring, &order, parent_joint));
+                    }
+                    break;
                 }
-                break;
+                None => {}
             }
-            path.push(parent);
-            cur = parent;
+            state.insert(cur, State::OnPath);
+            path.push(cur);
+            match parent_joint.get(cur) {
+                Some(j) => cur = j.value.parent.as_str(),
+                None => break,
+            }
+        }
+        for x in path {
+            state.insert(x, State::Done);
         }
     }
 }
 
-fn cycle_diag(p: &Parsed, ring: &[&str], parent_joint: &HashMap<&str, &Item<Joint>>) -> Diag {
-    // Name the loop starting from its body that comes first in the file.
-    let pos = |n: &str| p.bodies.iter().position(|b| b.value.name == n);
-    let start = (0..ring.len()).min_by_key(|&i| pos(ring[i])).unwrap_or(0);
-    // Parent links go child -> parent; print them parent -> child.
+/// "a -> b -> c -> a" (parent to child) from a ring listed child to parent,
+/// starting at the ring's body that comes first in the file.
+fn cycle_diag(
+    ring: &[&str],
+    order: &HashMap<&str, usize>,
+    parent_joint: &HashMap<&str, &Item<Joint>>,
+) -> Diag {
+    let start = (0..ring.len())
+        .min_by_key(|&i| order.get(ring[i]).copied().unwrap_or(usize::MAX))
+        .unwrap_or(0);
     let mut names: Vec<&str> = ring[start..]
         .iter()
         .chain(&ring[..start])
@@ -333,12 +377,8 @@ fn cycle_diag(p: &Parsed, ring: &[&str], parent_joint: &HashMap<&str, &Item<Join
     names.reverse();
     names.rotate_right(1);
     let first = names.first().copied().unwrap_or_default();
-    let chain = names
-        .iter()
-        .chain(std::iter::once(&first))
-        .copied()
-        .collect::<Vec<_>>()
-        .join(" -> ");
+    names.push(first);
+    let chain = names.join(" -> ");
     let span = parent_joint
         .get(first)
         .map(|j| j.at("parent", j.value.span))
@@ -369,8 +409,14 @@ fn check_variables(p: &Parsed, errs: &mut Vec<Diag>) {
             ),
             ("speed", v.speed.as_str(), speed_span),
         ];
+        let mut coordinate_clash = false;
         for (role, name, span) in vars {
             if let Some((r0, j0, s0)) = seen.get(name) {
+                // A derived speed repeats its coordinate's clash; say it once.
+                if role == "speed" && derived && coordinate_clash {
+                    continue;
+                }
+                coordinate_clash = true;
                 errs.push(Diag::new(
                     span,
                     format!(
@@ -382,7 +428,7 @@ fn check_variables(p: &Parsed, errs: &mut Vec<Diag>) {
                 continue;
             }
             seen.insert(name, (role, v.name.as_str(), span));
-            if let Some(par) = p.parameters.iter().find(|x| x.name == name) {
+            if let Some(par) = first_parameter(p, name) {
                 errs.push(Diag::new(
                     span,
                     format!(
@@ -401,9 +447,32 @@ fn check_variables(p: &Parsed, errs: &mut Vec<Diag>) {
     }
 }
 
-/// Mass and inertia must be positive at the parameter defaults.
+fn first_parameter<'a>(p: &'a Parsed, name: &str) -> Option<&'a Parameter> {
+    p.parameters.iter().find(|x| x.name == name)
+}
+
+/// Mass and inertia must be positive, and everything else finite, at the
+/// parameter defaults. Expressions with unknown names were reported already.
 fn check_physical(p: &Parsed, errs: &mut Vec<Diag>) {
-    let lookup = |n: &str| p.parameters.iter().find(|x| x.name == n).map(|x| x.default);
+    let defaults: HashMap<&str, f64> = p
+        .parameters
+        .iter()
+        .rev() // the first of duplicate names wins
+        .map(|x| (x.name.as_str(), x.default))
+        .collect();
+    let lookup = |n: &str| defaults.get(n).copied();
+    for (what, e, span) in expressions(p) {
+        if what.starts_with("the mass") || what.starts_with("the inertia") {
+            continue;
+        }
+        match e.eval(&lookup) {
+            Some(x) if !x.is_finite() => errs.push(Diag::new(
+                span,
+                format!("{what} is {x} at the parameter defaults (expected a finite number)"),
+            )),
+            _ => {}
+        }
+    }
     for b in &p.bodies {
         let v = &b.value;
         for (key, e) in [("mass", &v.mass), ("inertia", &v.inertia)] {
@@ -426,20 +495,39 @@ fn check_physical(p: &Parsed, errs: &mut Vec<Diag>) {
 /// otherwise) and the joints matched so that `joints[i].child == bodies[i]`.
 /// Assumes the tree checks passed.
 fn tree_order(bodies: &[Item<Body>], joints: &[Item<Joint>]) -> (Vec<Body>, Vec<Joint>) {
-    let parent_of = |b: &str| joints.iter().map(|j| &j.value).find(|j| j.child == b);
-    let mut placed = vec![false; bodies.len()];
+    use std::cmp::Reverse;
+    use std::collections::BinaryHeap;
+    let index: HashMap<&str, usize> = bodies
+        .iter()
+        .enumerate()
+        .map(|(i, b)| (b.value.name.as_str(), i))
+        .collect();
+    // For each body: its parent joint, and the bodies hanging from it.
+    let mut parent_joint: Vec<Option<&Joint>> = vec![None; bodies.len()];
+    let mut children: HashMap<&str, Vec<usize>> = HashMap::new();
+    for j in joints.iter().map(|j| &j.value) {
+        if let Some(&c) = index.get(j.child.as_str()) {
+            parent_joint[c] = Some(j);
+            children.entry(j.parent.as_str()).or_default().push(c);
+        }
+    }
+    // Kahn's algorithm taking the earliest ready body in file order.
+    let mut ready: BinaryHeap<Reverse<usize>> = children
+        .get(GROUND)
+        .into_iter()
+        .flatten()
+        .map(|&c| Reverse(c))
+        .collect();
     let mut out_b = Vec::with_capacity(bodies.len());
     let mut out_j = Vec::with_capacity(bodies.len());
-    while out_b.len() < bodies.len() {
-        let next = bodies.iter().enumerate().find_map(|(i, b)| {
-            let j = parent_of(&b.value.name)?;
-            let ready = j.parent == GROUND || out_b.iter().any(|x: &Body| x.name == j.parent);
-            (!placed[i] && ready).then_some((i, j))
-        });
-        let Some((i, j)) = next else { break };
-        placed[i] = true;
-        out_b.push(bodies[i].value.clone());
+    while let Some(Reverse(i)) = ready.pop() {
+        let (Some(b), Some(j)) = (bodies.get(i), parent_joint.get(i).copied().flatten()) else {
+            continue;
+        };
+        out_b.push(b.value.clone());
         out_j.push(j.clone());
+        let kids = children.get(b.value.name.as_str()).into_iter().flatten();
+        ready.extend(kids.map(|&c| Reverse(c)));
     }
     (out_b, out_j)
 }
@@ -451,7 +539,7 @@ pub(crate) fn suggestion<'a>(name: &str, candidates: impl Iterator<Item = &'a st
     candidates
         .filter(|c| *c != name)
         .map(|c| (edit_distance(name, c), c))
-        .filter(|(d, _)| *d <= limit)
+        .filter(|(d, _)| *d <= limit && *d < name.chars().count())
         .min_by_key(|(d, _)| *d)
         .map(|(_, c)| format!("; did you mean `{c}`?"))
         .unwrap_or_default()
