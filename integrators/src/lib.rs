@@ -12,17 +12,24 @@
 
 pub mod bdf;
 pub mod common;
+pub mod dopri;
 pub mod error;
+pub mod ivp;
 pub mod options;
 pub mod problem;
+pub mod radau;
 pub mod solution;
 pub mod stats;
 pub mod stepper;
+pub mod testset;
 
 pub use bdf::{Bdf, BdfConfig};
+pub use dopri::{DoPri5, DoPriConfig};
 pub use error::{FailureKind, SolveError};
+pub use ivp::{Method, solve, solve_ivp};
 pub use options::{Atol, Options};
 pub use problem::OdeProblem;
+pub use radau::{Radau5, RadauConfig};
 pub use solution::{DenseSegment, Direction, Event, EventHit, Output, Solution, Status};
 pub use stats::Stats;
 pub use stepper::Stepper;

@@ -60,12 +60,15 @@ pub enum Direction {
     Either,
 }
 
+/// The boxed event function g(t, y).
+pub type EventFn<'a, D> = Box<dyn FnMut(f64, &OVector<f64, D>) -> f64 + 'a>;
+
 /// A scalar event function g(t, y) whose sign changes are located on the dense output.
 pub struct Event<'a, D: Dim>
 where
     DefaultAllocator: Allocator<D>,
 {
-    pub function: Box<dyn FnMut(f64, &OVector<f64, D>) -> f64 + 'a>,
+    pub function: EventFn<'a, D>,
     pub direction: Direction,
     /// A terminal event stops the integration at the located time.
     pub terminal: bool,

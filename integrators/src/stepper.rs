@@ -28,4 +28,9 @@ where
     fn dense_segment(&self) -> DenseSegment<D>;
     /// Work done so far.
     fn stats(&self) -> &Stats;
+    /// The end of the span, if the stepper knows it: the driver [`crate::ivp::solve`]
+    /// runs until it is reached. Steppers constructed with a `t_end` should return it.
+    fn t_end(&self) -> Option<f64> {
+        None
+    }
 }
