@@ -30,9 +30,11 @@ pub const HIP: usize = 3;
 /// the heel down while it lifts off).
 ///
 /// Source: spring and damper constants of the Bobbert/van Soest jumping model
-/// code, as given in `jumper-model.md` ("Passive torques", Ground).
+/// code, as given in `jumper-model.md` ("Passive torques", Ground). When
+/// deserialized, a missing field takes its value from
+/// [`GroundContact::BOBBERT_VAN_SOEST`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct GroundContact {
     /// k, N m/rad.
     pub stiffness: f64,
@@ -156,11 +158,13 @@ impl JointLimit {
 /// this model's angles and signs in `jumper-model.md` ("Passive torques",
 /// Ligament). The coefficients are per leg; `legs = 2` lumps both legs into the
 /// one chain, as the model does with the segment data.
+///
+/// When deserialized, missing fields take the values of
+/// [`Ligaments::ANDERSON_PANDY_1999`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct Ligaments {
     /// Multiplies every joint-limit torque (2: both legs lumped).
-    #[serde(default = "two_legs")]
     pub legs: f64,
     /// Linear damping of the ankle, knee and hip, N m s/rad, for the lumped
     /// joint (not multiplied by `legs`). Defaults to 0: the reference only
@@ -168,15 +172,10 @@ pub struct Ligaments {
     /// ligament torques are the published functions of angle alone, a
     /// conservative field whose work is a potential energy (which keeps
     /// energy checks possible with ligaments on).
-    #[serde(default)]
     pub joint_damping: f64,
     pub ankle: JointLimit,
     pub knee: JointLimit,
     pub hip: JointLimit,
-}
-
-fn two_legs() -> f64 {
-    2.0
 }
 
 impl Ligaments {

@@ -1,0 +1,1268 @@
+//! Settings files: the initial pose, the passive-torque switches and the
+//! control torque nodes, the unit a user saves, loads and shares (TOML).
+//!
+//! The schema (`format = "jumper-settings/1"`, issue 4) loads exactly as
+//! written:
+//!
+//! ```toml
+//! format = "jumper-settings/1"
+//! [pose]          # initial joint angles in degrees; the toe is always 0 (foot flat); speeds start at zero
+//! ankle = 30.0
+//! knee = 80.0
+//! hip = 90.0
+//! [passive]
+//! ground = false
+//! ligament = false
+//! [controls]      # net joint torques in N m, positive in extension; 10 nodes equally spaced over [0, duration]
+//! duration = 0.5
+//! toe   = [85.0, 85.0, 85.0, 85.0, 85.0, 85.0, 85.0, 85.0, 85.0, 85.0]
+//! ankle = [37.0, 37.0, 37.0, 37.0, 37.0, 37.0, 37.0, 37.0, 37.0, 37.0]
+//! knee  = [136.0, 136.0, 136.0, 136.0, 136.0, 136.0, 136.0, 136.0, 136.0, 136.0]
+//! hip   = [103.0, 103.0, 103.0, 103.0, 103.0, 103.0, 103.0, 103.0, 103.0, 103.0]
+//! ```
+//!
+//! Every key above is required. Optional keys, for overriding the reference
+//! passive constants (absent: the constants of `jumper-model.md`):
+//! - `[passive.ground_contact]`: `stiffness`, `damping` ([`GroundContact`]);
+//! - `[passive.ligaments]`: `legs`, `joint_damping`, and the tables `ankle`,
+//!   `knee`, `hip`, each with `offset` (default 0) and the tables
+//!   `flexion_stop` and `extension_stop` of `amplitude`, `rate`, `angle`
+//!   ([`Ligaments`]).
+//!
+//! Keys left out of an override table keep their reference values, so
+//! `[passive.ligaments]` with only `joint_damping = 0.1` adds damping to the
+//! published limits; a joint table given replaces that joint's limits whole.
+//!
+//! Any other key is an error, as are a wrong `format`, a curve without exactly
+//! 10 nodes, a non-finite number and a duration that is not positive. Errors
+//! name the file, the key and, where the key is in the file, its line.
+//!
+//! Saving is atomic (a temporary file in the same directory, flushed to disk,
+//! then renamed over the target), and a saved file loads back to equal
+//! settings, every float bit for bit.
+
+use crate::passive::{self, GroundContact, InvalidConstant, Ligaments};
+use crate::spline::{CubicSpline, SplineError};
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::fmt;
+use std::fs;
+use std::io::{self, Write};
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+use toml::Spanned;
+
+/// The `format` string of the files this version reads and writes.
+pub const FORMAT: &str = "jumper-settings/1";
+
+/// Nodes per control curve (the lab's 10 red circles).
+pub const NODES: usize = 10;
+
+/// The names of the four control curves, in joint order (toe, ankle, knee, hip).
+pub const CURVES: [&str; 4] = ["toe", "ankle", "knee", "hip"];
+
+/// Comment block at the top of every saved file.
+const HEADER: &str = "\
+# Jumper settings: Simulation Lab #1, dynamic simulation of jumping.
+# Joint angles in degrees, positive in flexion; the toe angle starts at 0
+# (foot flat) and every joint speed at zero.
+# Control torques in N m, positive in extension: cubic-spline nodes, 10 per
+# curve, equally spaced in time over [0, duration] s.
+";
+
+/// The comment after each table header, as in the schema.
+const TABLE_COMMENTS: [(&str, &str); 3] = [
+    (
+        "[pose]",
+        "initial joint angles in degrees; the toe is always 0 (foot flat); speeds start at zero",
+    ),
+    (
+        "[passive]",
+        "passive torques switched on (ground contact, ligaments)",
+    ),
+    (
+        "[controls]",
+        "net joint torques in N m, positive in extension; 10 nodes equally spaced over [0, duration]",
+    ),
+];
+
+/// Everything a settings file holds.
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+pub struct Settings {
+    pub pose: Pose,
+    pub passive: Passive,
+    pub controls: Controls,
+}
+
+/// Initial joint angles in degrees, positive in flexion. The toe starts at 0
+/// (foot flat) and all speeds at zero, so they are not settings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Pose {
+    pub ankle: f64,
+    pub knee: f64,
+    pub hip: f64,
+}
+
+impl Default for Pose {
+    /// The lab's default squat (jumper-model.md): ankle 30, knee 80, hip 90.
+    fn default() -> Self {
+        Self {
+            ankle: 30.0,
+            knee: 80.0,
+            hip: 90.0,
+        }
+    }
+}
+
+impl Pose {
+    /// The initial generalized coordinates `q = [toe, ankle, knee, hip]` in rad.
+    pub fn q0(&self) -> [f64; 4] {
+        [
+            0.0,
+            self.ankle.to_radians(),
+            self.knee.to_radians(),
+            self.hip.to_radians(),
+        ]
+    }
+}
+
+/// Which passive torques are on, and optional overrides of their constants.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct Passive {
+    /// Ground contact at the toe (the lab's "Ground" checkbox).
+    pub ground: bool,
+    /// Ligamentous joint limits (the lab's "Ligament" checkbox).
+    pub ligament: bool,
+    /// Ground constants; `None`: [`GroundContact::BOBBERT_VAN_SOEST`].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ground_contact: Option<GroundContact>,
+    /// Ligament constants; `None`: [`Ligaments::ANDERSON_PANDY_1999`].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ligaments: Option<Ligaments>,
+}
+
+impl Passive {
+    /// The passive-torque model these settings switch on.
+    pub fn model(&self) -> passive::Passive {
+        passive::Passive {
+            ground: self.ground.then(|| self.ground_contact.unwrap_or_default()),
+            ligaments: self.ligament.then(|| self.ligaments.unwrap_or_default()),
+        }
+    }
+}
+
+/// The four net joint-torque curves (N m, positive in extension), each given
+/// by [`NODES`] spline nodes equally spaced over `[0, duration]` s.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Controls {
+    pub duration: f64,
+    pub toe: [f64; NODES],
+    pub ankle: [f64; NODES],
+    pub knee: [f64; NODES],
+    pub hip: [f64; NODES],
+}
+
+impl Default for Controls {
+    /// The lab's 0.5 s with every node zero (static torques are computed
+    /// elsewhere, by the Initialize step).
+    fn default() -> Self {
+        Self::constant(0.5, [0.0; 4])
+    }
+}
+
+impl Controls {
+    /// Every node of curve j set to `torques[j]` (toe, ankle, knee, hip).
+    pub fn constant(duration: f64, torques: [f64; 4]) -> Self {
+        Self {
+            duration,
+            toe: [torques[0]; NODES],
+            ankle: [torques[1]; NODES],
+            knee: [torques[2]; NODES],
+            hip: [torques[3]; NODES],
+        }
+    }
+
+    /// The node arrays in joint order (toe, ankle, knee, hip).
+    pub fn curves(&self) -> [&[f64; NODES]; 4] {
+        [&self.toe, &self.ankle, &self.knee, &self.hip]
+    }
+
+    /// Mutable node arrays in joint order.
+    pub fn curves_mut(&mut self) -> [&mut [f64; NODES]; 4] {
+        [
+            &mut self.toe,
+            &mut self.ankle,
+            &mut self.knee,
+            &mut self.hip,
+        ]
+    }
+
+    /// The not-a-knot splines through the nodes over `[0, duration]`, in
+    /// joint order.
+    pub fn splines(&self) -> Result<[CubicSpline; 4], SplineError> {
+        let [toe, ankle, knee, hip] = self.curves();
+        Ok([
+            CubicSpline::uniform(0.0, self.duration, toe)?,
+            CubicSpline::uniform(0.0, self.duration, ankle)?,
+            CubicSpline::uniform(0.0, self.duration, knee)?,
+            CubicSpline::uniform(0.0, self.duration, hip)?,
+        ])
+    }
+}
+
+impl Settings {
+    /// Reads and validates the settings file at `path`.
+    pub fn load(path: impl AsRef<Path>) -> Result<Self, SettingsError> {
+        let path = path.as_ref();
+        let origin = path.display().to_string();
+        let text = fs::read_to_string(path).map_err(|source| {
+            SettingsError::new(
+                &origin,
+                SettingsErrorKind::Io {
+                    action: "read",
+                    source,
+                },
+            )
+        })?;
+        Self::from_toml_str(&text, &origin)
+    }
+
+    /// Parses and validates settings from TOML text; `origin` names the text
+    /// (a file name) in error messages.
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, SettingsError> {
+        let raw: RawFile = toml::from_str(text).map_err(|e| toml_error(e, text, origin))?;
+        let mut spans = Spans::default();
+        let settings = raw
+            .into_settings(&mut spans)
+            .map_err(|p| p.locate(text, origin, &spans))?;
+        settings
+            .check()
+            .map_err(|p| p.locate(text, origin, &spans))?;
+        Ok(settings)
+    }
+
+    /// Checks the values of settings built in code (as loading does): the
+    /// error names the key, without a line.
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        self.check()
+            .map_err(|p| p.locate("", "settings", &Spans::default()))
+    }
+
+    /// The settings as TOML text, with the explanatory header comments.
+    pub fn to_toml_string(&self) -> String {
+        #[derive(Serialize)]
+        struct Out<'a> {
+            format: &'static str,
+            #[serde(flatten)]
+            settings: &'a Settings,
+        }
+        let body = toml::to_string(&Out {
+            format: FORMAT,
+            settings: self,
+        })
+        // Only plain structs of numbers and booleans: serializing cannot fail.
+        .unwrap_or_else(|e| format!("# serialization failed: {e}\n"));
+        let mut text = String::from(HEADER);
+        for line in body.lines() {
+            text.push_str(line);
+            if let Some((_, comment)) = TABLE_COMMENTS.iter().find(|(t, _)| *t == line) {
+                text.push_str("  # ");
+                text.push_str(comment);
+            }
+            text.push('\n');
+        }
+        text
+    }
+
+    /// Validates, then writes the settings to `path` atomically: a temporary
+    /// file in the same directory is written and flushed to disk, then renamed
+    /// over `path`. On any error `path` is left as it was and the temporary
+    /// file is removed.
+    pub fn save(&self, path: impl AsRef<Path>) -> Result<(), SettingsError> {
+        let path = path.as_ref();
+        let origin = path.display().to_string();
+        self.check()
+            .map_err(|p| p.locate("", &origin, &Spans::default()))?;
+        write_atomically(path, self.to_toml_string().as_bytes()).map_err(|source| {
+            SettingsError::new(
+                &origin,
+                SettingsErrorKind::Io {
+                    action: "write",
+                    source,
+                },
+            )
+        })
+    }
+
+    /// Value checks shared by loading, saving and [`Settings::validate`].
+    fn check(&self) -> Result<(), Problem> {
+        let pose = &self.pose;
+        for (key, value) in [
+            ("pose.ankle", pose.ankle),
+            ("pose.knee", pose.knee),
+            ("pose.hip", pose.hip),
+        ] {
+            finite(key, value)?;
+        }
+        let duration = self.controls.duration;
+        finite("controls.duration", duration)?;
+        if duration <= 0.0 {
+            return Err(Problem::new(
+                "controls.duration",
+                SettingsErrorKind::NonPositiveDuration { found: duration },
+            ));
+        }
+        for (name, nodes) in CURVES.iter().zip(self.controls.curves()) {
+            for (i, &x) in nodes.iter().enumerate() {
+                finite(&format!("controls.{name}[{i}]"), x)?;
+            }
+        }
+        let constant_error = |table: &str, e: InvalidConstant| {
+            let key = format!("passive.{table}.{}", e.key);
+            Problem::new(
+                &key,
+                SettingsErrorKind::InvalidConstant {
+                    key: key.clone(),
+                    problem: e.problem,
+                },
+            )
+        };
+        if let Some(g) = &self.passive.ground_contact {
+            g.validate()
+                .map_err(|e| constant_error("ground_contact", e))?;
+        }
+        if let Some(l) = &self.passive.ligaments {
+            l.validate().map_err(|e| constant_error("ligaments", e))?;
+        }
+        Ok(())
+    }
+}
+
+fn finite(key: &str, value: f64) -> Result<(), Problem> {
+    if value.is_finite() {
+        Ok(())
+    } else {
+        Err(Problem::new(
+            key,
+            SettingsErrorKind::NonFinite {
+                key: key.to_string(),
+                found: value,
+            },
+        ))
+    }
+}
+
+/// A settings file that could not be read, parsed, validated or written.
+#[derive(Debug)]
+pub struct SettingsError {
+    /// The file (or the `origin` given to [`Settings::from_toml_str`]).
+    pub origin: String,
+    /// 1-based line and column of the offending key or value, when known.
+    pub line: Option<usize>,
+    pub column: Option<usize>,
+    pub kind: SettingsErrorKind,
+}
+
+/// What is wrong; each names the key it is about.
+#[derive(Debug)]
+#[non_exhaustive]
+pub enum SettingsErrorKind {
+    /// Reading or writing the file failed.
+    Io {
+        action: &'static str,
+        source: io::Error,
+    },
+    /// Not TOML, as the TOML parser words it.
+    Toml { message: String },
+    /// A value of the wrong type for its key, as the TOML parser words it.
+    InvalidValue { key: String, message: String },
+    /// A key that is not in the schema (`key` is dotted, e.g. `pose.kne`).
+    UnknownKey { key: String, message: String },
+    /// A required key is absent.
+    MissingKey { key: String },
+    /// The `format` string is not [`FORMAT`].
+    WrongFormat { found: String },
+    /// A control curve without exactly [`NODES`] nodes.
+    WrongNodeCount { curve: String, found: usize },
+    /// A NaN or infinite number.
+    NonFinite { key: String, found: f64 },
+    /// `controls.duration` is zero or negative.
+    NonPositiveDuration { found: f64 },
+    /// An override of a passive-torque constant is unusable.
+    InvalidConstant { key: String, problem: &'static str },
+}
+
+impl SettingsError {
+    fn new(origin: &str, kind: SettingsErrorKind) -> Self {
+        Self {
+            origin: origin.to_string(),
+            line: None,
+            column: None,
+            kind,
+        }
+    }
+
+    /// The dotted key the error is about, if any.
+    pub fn key(&self) -> Option<&str> {
+        use SettingsErrorKind::*;
+        match &self.kind {
+            UnknownKey { key, .. }
+            | InvalidValue { key, .. }
+            | MissingKey { key }
+            | NonFinite { key, .. }
+            | InvalidConstant { key, .. } => Some(key),
+            WrongNodeCount { curve, .. } => Some(curve),
+            WrongFormat { .. } => Some("format"),
+            NonPositiveDuration { .. } => Some("controls.duration"),
+            Io { .. } | Toml { .. } => None,
+        }
+    }
+}
+
+impl fmt::Display for SettingsError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.origin)?;
+        if let Some(line) = self.line {
+            write!(f, ":{line}")?;
+            if let Some(column) = self.column {
+                write!(f, ":{column}")?;
+            }
+        }
+        write!(f, ": ")?;
+        use SettingsErrorKind::*;
+        match &self.kind {
+            Io { action, source } => write!(f, "cannot {action} the settings file: {source}"),
+            Toml { message } => write!(f, "{message}"),
+            InvalidValue { key, message } => write!(f, "`{key}`: {message}"),
+            UnknownKey { key, message } => write!(f, "unknown key `{key}` ({message})"),
+            MissingKey { key } => write!(f, "missing key `{key}`{}", missing_hint(key)),
+            WrongFormat { found } => write!(
+                f,
+                "`format` is \"{found}\", expected \"{FORMAT}\" (not a jumper settings file, \
+                 or one of another version)"
+            ),
+            WrongNodeCount { curve, found } => write!(
+                f,
+                "`{curve}` has {found} node{}, expected {NODES}",
+                if *found == 1 { "" } else { "s" }
+            ),
+            NonFinite { key, found } => write!(f, "`{key}` is {found}: it must be a finite number"),
+            NonPositiveDuration { found } => write!(
+                f,
+                "`controls.duration` is {found}: it must be a positive number of seconds"
+            ),
+            InvalidConstant { key, problem } => write!(f, "`{key}` {problem}"),
+        }
+    }
+}
+
+fn missing_hint(key: &str) -> String {
+    if key == "format" {
+        format!(" (a jumper settings file starts with format = \"{FORMAT}\")")
+    } else if let Some(curve) = key.strip_prefix("controls.").filter(|c| CURVES.contains(c)) {
+        format!(" ({NODES} torque nodes for the {curve}, N m)")
+    } else {
+        String::new()
+    }
+}
+
+impl std::error::Error for SettingsError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match &self.kind {
+            SettingsErrorKind::Io { source, .. } => Some(source),
+            _ => None,
+        }
+    }
+}
+
+/// A validation failure before its line is known.
+struct Problem {
+    /// Dotted key whose span (if recorded) gives the line.
+    key: String,
+    kind: SettingsErrorKind,
+}
+
+impl Problem {
+    fn new(key: &str, kind: SettingsErrorKind) -> Self {
+        Self {
+            key: key.to_string(),
+            kind,
+        }
+    }
+
+    fn locate(self, text: &str, origin: &str, spans: &Spans) -> SettingsError {
+        let mut error = SettingsError::new(origin, self.kind);
+        if let Some(span) = spans.find(&self.key) {
+            let (line, column) = line_column(text, span.start);
+            error.line = Some(line);
+            error.column = Some(column);
+        }
+        error
+    }
+}
+
+/// Byte spans of the keys read, by dotted key (`controls.knee[3]`); a missing
+/// key's problem falls back to its table's span.
+#[derive(Default)]
+struct Spans(HashMap<String, Range<usize>>);
+
+impl Spans {
+    fn record<T>(&mut self, key: &str, value: &Spanned<T>) {
+        self.0.insert(key.to_string(), value.span());
+    }
+
+    fn find(&self, key: &str) -> Option<Range<usize>> {
+        let mut key = key;
+        loop {
+            if let Some(span) = self.0.get(key) {
+                return Some(span.clone());
+            }
+            key = &key[..key.rfind(['.', '['])?];
+        }
+    }
+}
+
+/// 1-based line and column (in characters) of byte `offset` in `text`.
+fn line_column(text: &str, offset: usize) -> (usize, usize) {
+    let offset = offset.min(text.len());
+    let before = text.get(..offset).unwrap_or(text);
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    let line = before.matches('\n').count() + 1;
+    (line, before[line_start..].chars().count() + 1)
+}
+
+fn toml_error(error: toml::de::Error, text: &str, origin: &str) -> SettingsError {
+    let message = error.message().trim().to_string();
+    let path = error_key_path(&error);
+    // The parser's path ends at the table for unknown and missing fields, at
+    // the key itself for values of the wrong type.
+    let child = |name: &str| match path.as_deref() {
+        Some(p) if p != name && !p.ends_with(&format!(".{name}")) => format!("{p}.{name}"),
+        Some(p) => p.to_string(),
+        None => name.to_string(),
+    };
+    let kind = if let Some(rest) = message.strip_prefix("unknown field `") {
+        let (name, expected) = rest.split_once('`').unwrap_or((rest, ""));
+        SettingsErrorKind::UnknownKey {
+            key: child(name),
+            message: match expected.strip_prefix(", ") {
+                Some(e) if !e.is_empty() => e.to_string(),
+                _ => "not in the schema".to_string(),
+            },
+        }
+    } else if let Some(rest) = message.strip_prefix("missing field `") {
+        let name = rest.split('`').next().unwrap_or(rest);
+        SettingsErrorKind::MissingKey { key: child(name) }
+    } else if let Some(key) = path {
+        SettingsErrorKind::InvalidValue { key, message }
+    } else {
+        SettingsErrorKind::Toml { message }
+    };
+    let mut e = SettingsError::new(origin, kind);
+    if let Some(span) = error.span() {
+        let (line, column) = line_column(text, span.start);
+        e.line = Some(line);
+        e.column = Some(column);
+    }
+    e
+}
+
+/// The dotted key path the TOML parser attaches to a deserialization error.
+/// The parser only exposes it through `Display` when no input is attached, as
+/// a last line "in `a.b`".
+fn error_key_path(error: &toml::de::Error) -> Option<String> {
+    let mut bare = error.clone();
+    bare.set_input(None);
+    let shown = bare.to_string();
+    let last = shown.lines().last()?;
+    let path = last.strip_prefix("in `")?.strip_suffix('`')?;
+    (!path.is_empty()).then(|| path.to_string())
+}
+
+// The file as parsed: every schema key optional here, so that a missing one
+// gets a message naming it; spans give the lines of validation errors.
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawFile {
+    format: Option<Spanned<String>>,
+    pose: Option<Spanned<RawPose>>,
+    passive: Option<Spanned<RawPassive>>,
+    controls: Option<Spanned<RawControls>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawPose {
+    ankle: Option<Spanned<f64>>,
+    knee: Option<Spanned<f64>>,
+    hip: Option<Spanned<f64>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawPassive {
+    ground: Option<Spanned<bool>>,
+    ligament: Option<Spanned<bool>>,
+    ground_contact: Option<Spanned<GroundContact>>,
+    ligaments: Option<Spanned<Ligaments>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawControls {
+    duration: Option<Spanned<f64>>,
+    toe: Option<Spanned<Vec<Spanned<f64>>>>,
+    ankle: Option<Spanned<Vec<Spanned<f64>>>>,
+    knee: Option<Spanned<Vec<Spanned<f64>>>>,
+    hip: Option<Spanned<Vec<Spanned<f64>>>>,
+}
+
+/// Takes a required value, recording its span, or reports it missing.
+fn required<T>(value: Option<Spanned<T>>, key: &str, spans: &mut Spans) -> Result<T, Problem> {
+    let value = value.ok_or_else(|| {
+        Problem::new(
+            key,
+            SettingsErrorKind::MissingKey {
+                key: key.to_string(),
+            },
+        )
+    })?;
+    spans.record(key, &value);
+    Ok(value.into_inner())
+}
+
+impl RawFile {
+    fn into_settings(self, spans: &mut Spans) -> Result<Settings, Problem> {
+        let format = required(self.format, "format", spans)?;
+        if format != FORMAT {
+            return Err(Problem::new(
+                "format",
+                SettingsErrorKind::WrongFormat { found: format },
+            ));
+        }
+        let pose = required(self.pose, "pose", spans)?;
+        let pose = Pose {
+            ankle: required(pose.ankle, "pose.ankle", spans)?,
+            knee: required(pose.knee, "pose.knee", spans)?,
+            hip: required(pose.hip, "pose.hip", spans)?,
+        };
+        let passive = required(self.passive, "passive", spans)?;
+        let ground_contact = passive.ground_contact.map(|g| {
+            spans.record("passive.ground_contact", &g);
+            g.into_inner()
+        });
+        let ligaments = passive.ligaments.map(|l| {
+            spans.record("passive.ligaments", &l);
+            l.into_inner()
+        });
+        let passive = Passive {
+            ground: required(passive.ground, "passive.ground", spans)?,
+            ligament: required(passive.ligament, "passive.ligament", spans)?,
+            ground_contact,
+            ligaments,
+        };
+        let controls = required(self.controls, "controls", spans)?;
+        let duration = required(controls.duration, "controls.duration", spans)?;
+        let mut curve = |nodes, name: &str| nodes_array(nodes, &format!("controls.{name}"), spans);
+        let controls = Controls {
+            duration,
+            toe: curve(controls.toe, "toe")?,
+            ankle: curve(controls.ankle, "ankle")?,
+            knee: curve(controls.knee, "knee")?,
+            hip: curve(controls.hip, "hip")?,
+        };
+        Ok(Settings {
+            pose,
+            passive,
+            controls,
+        })
+    }
+}
+
+fn nodes_array(
+    nodes: Option<Spanned<Vec<Spanned<f64>>>>,
+    key: &str,
+    spans: &mut Spans,
+) -> Result<[f64; NODES], Problem> {
+    let nodes = required(nodes, key, spans)?;
+    if nodes.len() != NODES {
+        return Err(Problem::new(
+            key,
+            SettingsErrorKind::WrongNodeCount {
+                curve: key.to_string(),
+                found: nodes.len(),
+            },
+        ));
+    }
+    let mut out = [0.0; NODES];
+    for (i, (slot, node)) in out.iter_mut().zip(nodes).enumerate() {
+        spans.record(&format!("{key}[{i}]"), &node);
+        *slot = node.into_inner();
+    }
+    Ok(out)
+}
+
+/// Distinguishes temporary files of concurrent saves within one process.
+static TEMP_COUNTER: AtomicU64 = AtomicU64::new(0);
+
+/// Writes `contents` to `path` through a temporary file in the same directory
+/// (so the rename cannot cross file systems): write, fsync, rename. The
+/// temporary file is removed on any error, and `path` keeps its old content.
+fn write_atomically(path: &Path, contents: &[u8]) -> io::Result<()> {
+    let name = path
+        .file_name()
+        .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "the path names no file"))?;
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let (tmp, mut file) = create_temp(dir, &name.to_string_lossy())?;
+    let result = (|| {
+        file.write_all(contents)?;
+        // Keep the old file's permissions (a fresh file gets the umask's).
+        if let Ok(meta) = fs::metadata(path) {
+            file.set_permissions(meta.permissions())?;
+        }
+        file.sync_all()?;
+        drop(file);
+        fs::rename(&tmp, path)
+    })();
+    match result {
+        Ok(()) => {
+            sync_dir(dir);
+            Ok(())
+        }
+        Err(e) => {
+            let _ = fs::remove_file(&tmp);
+            Err(e)
+        }
+    }
+}
+
+fn create_temp(dir: &Path, name: &str) -> io::Result<(PathBuf, fs::File)> {
+    let mut last_error = None;
+    for _ in 0..8 {
+        let n = TEMP_COUNTER.fetch_add(1, Ordering::Relaxed);
+        let tmp = dir.join(format!(".{name}.{}.{n}.tmp", std::process::id()));
+        match fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&tmp)
+        {
+            Ok(file) => return Ok((tmp, file)),
+            // A leftover of a crashed process with the same id: try another name.
+            Err(e) if e.kind() == io::ErrorKind::AlreadyExists => last_error = Some(e),
+            Err(e) => return Err(e),
+        }
+    }
+    Err(last_error.unwrap_or_else(|| io::Error::other("no free temporary file name")))
+}
+
+/// Makes the rename durable where the platform allows (best effort: the file
+/// itself is already on disk, and some file systems refuse to sync a directory).
+fn sync_dir(dir: &Path) {
+    #[cfg(unix)]
+    if let Ok(d) = fs::File::open(dir) {
+        let _ = d.sync_all();
+    }
+    #[cfg(not(unix))]
+    let _ = dir;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The schema of issue 4, as a user would write it.
+    const SCHEMA_EXAMPLE: &str = r#"format = "jumper-settings/1"
+[pose]          # initial joint angles in degrees; the toe is always 0 (foot flat); speeds start at zero
+ankle = 30.0
+knee = 80.0
+hip = 90.0
+[passive]
+ground = false
+ligament = true
+[controls]      # net joint torques in N m, positive in extension; 10 nodes equally spaced over [0, duration]
+duration = 0.5
+toe   = [85.0, 85.0, 85.0, 85.0, 85.0, 85.0, 85.0, 85.0, 85.0, 85.0]
+ankle = [37.0, 37.0, 37.0, 37.0, 37.0, 37.0, 37.0, 37.0, 37.0, 37.0]
+knee  = [136.0, 136.0, 136.0, 136.0, 136.0, 136.0, 136.0, 136.0, 136.0, 136.0]
+hip   = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10.5]
+"#;
+
+    fn load(text: &str) -> Result<Settings, SettingsError> {
+        Settings::from_toml_str(text, "lab.toml")
+    }
+
+    fn load_err(text: &str) -> SettingsError {
+        match load(text) {
+            Ok(s) => panic!("loaded a bad file: {s:?}"),
+            Err(e) => e,
+        }
+    }
+
+    /// A fresh, empty directory for one test.
+    fn scratch_dir(test: &str) -> PathBuf {
+        let dir =
+            std::env::temp_dir().join(format!("jumper-settings-{test}-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&dir);
+        fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    fn dir_entries(dir: &Path) -> Vec<String> {
+        let mut names: Vec<String> = fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        names
+    }
+
+    #[test]
+    fn the_schema_loads_as_written() {
+        let s = load(SCHEMA_EXAMPLE).unwrap();
+        assert_eq!(
+            s.pose,
+            Pose {
+                ankle: 30.0,
+                knee: 80.0,
+                hip: 90.0
+            }
+        );
+        assert!(!s.passive.ground);
+        assert!(s.passive.ligament);
+        assert_eq!(s.passive.ground_contact, None);
+        assert_eq!(s.controls.duration, 0.5);
+        assert_eq!(s.controls.toe, [85.0; 10]);
+        assert_eq!(s.controls.knee, [136.0; 10]);
+        // Integers are accepted where floats are expected.
+        assert_eq!(
+            s.controls.hip,
+            [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.5]
+        );
+        assert_eq!(s.passive.model(), passive::Passive::reference(false, true));
+    }
+
+    #[test]
+    fn defaults_are_the_labs() {
+        let s = Settings::default();
+        assert_eq!((s.pose.ankle, s.pose.knee, s.pose.hip), (30.0, 80.0, 90.0));
+        assert!(!s.passive.ground && !s.passive.ligament);
+        assert_eq!(s.passive.model(), passive::Passive::NONE);
+        assert_eq!(s.controls.duration, 0.5);
+        for curve in s.controls.curves() {
+            assert_eq!(*curve, [0.0; 10]);
+        }
+        let q0 = s.pose.q0();
+        assert_eq!(q0[0], 0.0);
+        assert!((q0[1] - std::f64::consts::PI / 6.0).abs() < 1e-15);
+        assert!((q0[2] - 80.0 * std::f64::consts::PI / 180.0).abs() < 1e-15);
+        assert!((q0[3] - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
+    }
+
+    /// Awkward floats: shortest round-trip forms, extremes, subnormals, -0.
+    fn awkward_settings() -> Settings {
+        let mut controls = Controls {
+            duration: 0.45,
+            toe: [
+                85.123_456_789_012_34,
+                -1e-300,
+                5e-324,
+                f64::MAX,
+                f64::MIN_POSITIVE,
+                -1e22,
+                123_456_789.0,
+                std::f64::consts::PI,
+                -0.0,
+                1e-7,
+            ],
+            ..Controls::default()
+        };
+        for (i, x) in controls.knee.iter_mut().enumerate() {
+            *x = (i as f64 * 0.7).sin() * 200.0;
+        }
+        Settings {
+            pose: Pose {
+                ankle: 0.1 + 0.2,
+                knee: 1.0 / 3.0,
+                hip: -0.0,
+            },
+            passive: Passive {
+                ground: true,
+                ligament: true,
+                ground_contact: Some(GroundContact {
+                    stiffness: 12_345.678_9,
+                    damping: 2.0f64.sqrt(),
+                }),
+                ligaments: Some(Ligaments {
+                    joint_damping: 0.1,
+                    ..Ligaments::default()
+                }),
+            },
+            controls,
+        }
+    }
+
+    fn assert_bitwise_equal(a: &Settings, b: &Settings) {
+        assert_eq!(a, b);
+        let bits = |s: &Settings| {
+            let mut v = vec![s.pose.ankle, s.pose.knee, s.pose.hip, s.controls.duration];
+            for c in s.controls.curves() {
+                v.extend_from_slice(c);
+            }
+            v.into_iter().map(f64::to_bits).collect::<Vec<_>>()
+        };
+        assert_eq!(bits(a), bits(b));
+    }
+
+    #[test]
+    fn text_round_trip_is_exact() {
+        for s in [Settings::default(), awkward_settings()] {
+            let text = s.to_toml_string();
+            let back = load(&text).unwrap_or_else(|e| panic!("{e}\n{text}"));
+            assert_bitwise_equal(&s, &back);
+        }
+    }
+
+    #[test]
+    fn saved_files_explain_units_and_signs() {
+        let text = Settings::default().to_toml_string();
+        assert!(text.starts_with("# Jumper settings"));
+        assert!(text.contains("degrees, positive in flexion"));
+        assert!(text.contains("N m, positive in extension"));
+        assert!(text.contains(
+            "[controls]  # net joint torques in N m, positive in extension; \
+             10 nodes equally spaced over [0, duration]"
+        ));
+        assert!(text.contains("format = \"jumper-settings/1\""));
+        // No override tables unless set.
+        assert!(!text.contains("ground_contact"));
+    }
+
+    #[test]
+    fn save_and_load_round_trip() {
+        let dir = scratch_dir("roundtrip");
+        let path = dir.join("jump.toml");
+        let s = awkward_settings();
+        s.save(&path).unwrap();
+        assert_bitwise_equal(&s, &Settings::load(&path).unwrap());
+        // Overwrite with other settings.
+        Settings::default().save(&path).unwrap();
+        assert_eq!(Settings::load(&path).unwrap(), Settings::default());
+        assert_eq!(
+            dir_entries(&dir),
+            ["jump.toml"],
+            "temporary files left behind"
+        );
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn save_keeps_the_permissions_of_the_old_file() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = scratch_dir("perms");
+        let path = dir.join("jump.toml");
+        Settings::default().save(&path).unwrap();
+        fs::set_permissions(&path, fs::Permissions::from_mode(0o640)).unwrap();
+        awkward_settings().save(&path).unwrap();
+        let mode = fs::metadata(&path).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode, 0o640);
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn failed_saves_leave_the_old_file_and_no_temporary() {
+        let dir = scratch_dir("failed-save");
+        let path = dir.join("jump.toml");
+        Settings::default().save(&path).unwrap();
+        let before = fs::read(&path).unwrap();
+
+        // Invalid settings are refused before anything is written.
+        let mut bad = Settings::default();
+        bad.controls.knee[3] = f64::NAN;
+        let e = bad.save(&path).unwrap_err();
+        assert_eq!(e.key(), Some("controls.knee[3]"));
+        assert!(e.to_string().contains("jump.toml"), "{e}");
+        assert_eq!(fs::read(&path).unwrap(), before);
+
+        // The rename fails: the target is a non-empty directory.
+        let blocker = dir.join("blocked.toml");
+        fs::create_dir(&blocker).unwrap();
+        fs::write(blocker.join("keep"), b"x").unwrap();
+        let e = Settings::default().save(&blocker).unwrap_err();
+        assert!(
+            matches!(
+                e.kind,
+                SettingsErrorKind::Io {
+                    action: "write",
+                    ..
+                }
+            ),
+            "{e:?}"
+        );
+        assert!(e.to_string().contains("blocked.toml"), "{e}");
+        assert_eq!(dir_entries(&dir), ["blocked.toml", "jump.toml"]);
+        assert_eq!(fs::read(blocker.join("keep")).unwrap(), b"x");
+
+        // The directory does not exist.
+        let e = Settings::default()
+            .save(dir.join("missing").join("jump.toml"))
+            .unwrap_err();
+        assert!(matches!(e.kind, SettingsErrorKind::Io { .. }));
+        assert_eq!(fs::read(&path).unwrap(), before);
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_missing_file_names_the_file() {
+        let e = Settings::load("/nonexistent/dir/lab1.toml").unwrap_err();
+        let message = e.to_string();
+        assert!(
+            message.starts_with("/nonexistent/dir/lab1.toml: cannot read"),
+            "{message}"
+        );
+        assert!(std::error::Error::source(&e).is_some());
+    }
+
+    fn with(from: &str, to: &str) -> String {
+        assert!(SCHEMA_EXAMPLE.contains(from), "test typo: {from}");
+        SCHEMA_EXAMPLE.replacen(from, to, 1)
+    }
+
+    #[test]
+    fn unknown_keys_are_errors_with_key_and_line() {
+        let e = load_err(&with("knee = 80.0", "kne = 80.0"));
+        assert_eq!(e.key(), Some("pose.kne"));
+        assert_eq!(e.line, Some(4));
+        let message = e.to_string();
+        assert!(
+            message.starts_with("lab.toml:4:1: unknown key `pose.kne`"),
+            "{message}"
+        );
+        assert!(message.contains("`knee`"), "{message}");
+
+        let e = load_err(&format!("speed = 3\n{SCHEMA_EXAMPLE}"));
+        assert_eq!(e.key(), Some("speed"));
+        assert_eq!(e.line, Some(1));
+
+        let e = load_err(&with("ligament = true", "ligament = true\nmuscles = true"));
+        assert_eq!(e.key(), Some("passive.muscles"));
+        assert_eq!(e.line, Some(9));
+
+        let e = load_err(&with("[controls]", "[control]"));
+        assert_eq!(e.key(), Some("control"));
+    }
+
+    #[test]
+    fn a_wrong_format_says_what_was_found_and_expected() {
+        let e = load_err(&with("jumper-settings/1", "jumper-settings/2"));
+        assert!(
+            matches!(&e.kind, SettingsErrorKind::WrongFormat { found } if found == "jumper-settings/2")
+        );
+        let message = e.to_string();
+        assert!(message.starts_with("lab.toml:1:"), "{message}");
+        assert!(
+            message.contains("\"jumper-settings/2\", expected \"jumper-settings/1\""),
+            "{message}"
+        );
+    }
+
+    #[test]
+    fn wrong_node_counts_name_the_curve() {
+        let e = load_err(&with("[37.0, 37.0, ", "[37.0, "));
+        assert!(matches!(&e.kind,
+            SettingsErrorKind::WrongNodeCount { curve, found: 9 } if curve == "controls.ankle"));
+        assert_eq!(e.line, Some(12));
+        assert_eq!(
+            e.to_string(),
+            "lab.toml:12:9: `controls.ankle` has 9 nodes, expected 10"
+        );
+
+        let e = load_err(&with("[85.0, ", "[1.0, 2.0, 85.0, "));
+        assert!(
+            e.to_string()
+                .ends_with("`controls.toe` has 12 nodes, expected 10"),
+            "{e}"
+        );
+        let e = load_err(&with("[1, 2, 3, 4, 5, 6, 7, 8, 9, 10.5]", "[]"));
+        assert!(
+            e.to_string()
+                .ends_with("`controls.hip` has 0 nodes, expected 10"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn non_finite_numbers_name_the_key() {
+        let e = load_err(&with("[1, 2, 3, 4, ", "[1, 2, 3, nan, "));
+        assert_eq!(e.key(), Some("controls.hip[3]"));
+        assert_eq!(e.line, Some(14));
+        assert!(e.to_string().contains("`controls.hip[3]` is NaN"), "{e}");
+
+        let e = load_err(&with("hip = 90.0", "hip = -inf"));
+        assert_eq!(e.key(), Some("pose.hip"));
+        assert_eq!(e.line, Some(5));
+        assert!(e.to_string().contains("must be a finite number"));
+
+        let e = load_err(&with("duration = 0.5", "duration = inf"));
+        assert_eq!(e.key(), Some("controls.duration"));
+    }
+
+    #[test]
+    fn the_duration_must_be_positive() {
+        for bad in ["0.0", "-0.5", "0"] {
+            let e = load_err(&with("duration = 0.5", &format!("duration = {bad}")));
+            assert!(matches!(
+                e.kind,
+                SettingsErrorKind::NonPositiveDuration { .. }
+            ));
+            assert_eq!(e.line, Some(10));
+            assert!(
+                e.to_string()
+                    .contains("must be a positive number of seconds"),
+                "{e}"
+            );
+        }
+    }
+
+    #[test]
+    fn missing_keys_are_named() {
+        let cases = [
+            ("format = \"jumper-settings/1\"\n", "format"),
+            ("hip = 90.0\n", "pose.hip"),
+            ("ground = false\n", "passive.ground"),
+            ("duration = 0.5\n", "controls.duration"),
+            (
+                "knee  = [136.0, 136.0, 136.0, 136.0, 136.0, 136.0, 136.0, 136.0, 136.0, 136.0]\n",
+                "controls.knee",
+            ),
+        ];
+        for (line, key) in cases {
+            let e = load_err(&with(line, ""));
+            assert!(
+                matches!(e.kind, SettingsErrorKind::MissingKey { .. }),
+                "{e:?}"
+            );
+            assert_eq!(e.key(), Some(key));
+            assert!(
+                e.to_string().contains(&format!("missing key `{key}`")),
+                "{e}"
+            );
+        }
+        // A missing whole table.
+        let no_pose = with("[pose]", "[stance]")
+            .replace("[stance]", "")
+            .replace("ankle = 30.0\nknee = 80.0\nhip = 90.0\n", "");
+        let e = load_err(&no_pose);
+        assert_eq!(e.key(), Some("pose"));
+        // A missing key inside a table points at the table.
+        let e = load_err(&with("knee = 80.0\n", ""));
+        assert_eq!(e.line, Some(2));
+    }
+
+    #[test]
+    fn wrong_types_and_syntax_errors_have_lines() {
+        let e = load_err(&with("ankle = 30.0", "ankle = \"thirty\""));
+        assert_eq!(e.key(), Some("pose.ankle"));
+        assert_eq!(e.line, Some(3));
+        assert!(e.to_string().contains("invalid type"), "{e}");
+
+        let e = load_err(&with("ground = false", "ground = 0"));
+        assert_eq!(e.key(), Some("passive.ground"));
+
+        let e = load_err(&with("[passive]", "[passive"));
+        assert!(matches!(e.kind, SettingsErrorKind::Toml { .. }));
+        assert_eq!(e.line, Some(6));
+        assert!(e.to_string().starts_with("lab.toml:6:"), "{e}");
+
+        let e = load_err("");
+        assert_eq!(e.key(), Some("format"));
+    }
+
+    #[test]
+    fn passive_constants_can_be_overridden() {
+        let text = with(
+            "ligament = true",
+            "ligament = true\n\
+             [passive.ground_contact]\n\
+             stiffness = 1000.0\n\
+             [passive.ligaments]\n\
+             joint_damping = 0.1\n\
+             [passive.ligaments.knee]\n\
+             flexion_stop = { amplitude = 11.0, rate = 11.0, angle = 2.5 }\n\
+             extension_stop = { amplitude = -6.0, rate = -34.0, angle = -0.1 }",
+        );
+        let s = load(&text).unwrap();
+        let g = s.passive.ground_contact.unwrap();
+        // Left-out keys keep the reference values.
+        assert_eq!((g.stiffness, g.damping), (1000.0, 300.0));
+        let l = s.passive.ligaments.unwrap();
+        assert_eq!(l.joint_damping, 0.1);
+        assert_eq!(l.legs, 2.0);
+        assert_eq!(l.ankle, Ligaments::ANDERSON_PANDY_1999.ankle);
+        assert_eq!(l.knee.offset, 0.0);
+        assert_eq!(l.knee.flexion_stop.angle, 2.5);
+        // Ground is switched off: its constants are kept but not used.
+        let model = s.passive.model();
+        assert_eq!(model.ground, None);
+        assert_eq!(model.ligaments, Some(l));
+        // And they survive a round trip.
+        assert_eq!(load(&s.to_toml_string()).unwrap(), s);
+
+        let e = load_err(&with(
+            "ligament = true",
+            "ligament = true\n[passive.ligaments.hip]\n\
+             flexion_stop = { amplitude = 1.0, rate = nan, angle = 1.0 }\n\
+             extension_stop = { amplitude = -1.0, rate = -20.0, angle = -0.5 }",
+        ));
+        assert_eq!(e.key(), Some("passive.ligaments.hip.flexion_stop.rate"));
+        // A joint table replaces that joint's limits whole.
+        let e = load_err(&with(
+            "ligament = true",
+            "ligament = true\n[passive.ligaments.hip.flexion_stop]\namplitude = 1.0\nrate = 2.0\nangle = 1.0",
+        ));
+        assert_eq!(e.key(), Some("passive.ligaments.hip.extension_stop"));
+        assert!(e.to_string().contains("missing key"), "{e}");
+        let e = load_err(&with(
+            "ligament = true",
+            "ligament = true\n[passive.ground_contact]\nstifness = 3.0",
+        ));
+        assert_eq!(e.key(), Some("passive.ground_contact.stifness"));
+        assert_eq!(e.line, Some(10));
+        let e = load_err(&with(
+            "ligament = true",
+            "ligament = true\n[passive.ground_contact]\ndamping = -3.0",
+        ));
+        assert!(
+            e.to_string()
+                .contains("`passive.ground_contact.damping` must not be negative"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn controls_give_splines() {
+        let s = load(SCHEMA_EXAMPLE).unwrap();
+        let [toe, _, _, hip] = s.controls.splines().unwrap();
+        assert_eq!(toe.value(0.3), 85.0);
+        assert_eq!(hip.t_end(), 0.5);
+        assert!((hip.value(0.5 / 9.0 * 4.0) - 5.0).abs() < 1e-12);
+        let c = Controls::constant(0.4, [1.0, 2.0, 3.0, 4.0]);
+        assert_eq!(c.knee, [3.0; 10]);
+        let mut c = c;
+        c.curves_mut()[3][0] = 7.0;
+        assert_eq!(c.hip[0], 7.0);
+    }
+
+    #[test]
+    fn validate_checks_settings_built_in_code() {
+        assert!(Settings::default().validate().is_ok());
+        let mut s = Settings::default();
+        s.controls.duration = 0.0;
+        assert_eq!(s.validate().unwrap_err().key(), Some("controls.duration"));
+    }
+}
