@@ -1,1 +1,12 @@
-//! jumper
+//! Simulation Lab #1, dynamic simulation of jumping: the four-segment planar
+//! jumper (foot, shank, thigh, trunk; after Pandy et al. 1990) driven by four
+//! net joint torques.
+//!
+//! The equations of motion are generated from `models/jumper.model` at build
+//! time ([`eom`]).
+
+pub mod eom;
+pub mod report;
+pub mod passive;
+pub mod settings;
+pub mod spline;

@@ -1,1 +1,87 @@
-fn main() {}
+//! The `jumper` command line: a thin layer over the `jumper` library.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use nalgebra::SVector;
+
+use jumper::eom::{self, NQ};
+
+#[derive(Parser)]
+#[command(
+    name = "jumper",
+    version,
+    about = "Simulation Lab #1: dynamic simulation of jumping",
+    long_about = "Simulation Lab #1: dynamic simulation of jumping with a four-segment planar \
+                  jumper (foot, shank, thigh, trunk) driven by four net joint torques.\n\n\
+                  Angles are in radians on the command line unless a flag says degrees; \
+                  joint angles are relative and positive in flexion, torques positive in extension."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Print the equations of motion M(q) q'' + c(q, q') + g(q) = -T at a state.
+    Eom {
+        /// Joint angles q1..q4 (toe, ankle, knee, hip) in radians, comma-separated.
+        #[arg(long, value_delimiter = ',', num_args = 1, allow_hyphen_values = true)]
+        q: Vec<f64>,
+        /// Joint speeds u1..u4 in rad/s, comma-separated (default all zero).
+        #[arg(long, value_delimiter = ',', num_args = 1, allow_hyphen_values = true)]
+        u: Option<Vec<f64>>,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Some(Command::Eom { q, u, json }) => run_eom(&q, u.as_deref(), json),
+        None => {
+            eprintln!(
+                "The interactive simulator is not built yet; use the command line:\n  \
+                 jumper eom --q 0,0.5236,1.3963,1.5708 --u 0,0,0,0\n  jumper --help"
+            );
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// Parses a 4-vector argument, naming the flag in the error.
+fn state_vector(values: &[f64], flag: &str) -> Result<SVector<f64, NQ>, String> {
+    if values.len() != NQ {
+        return Err(format!(
+            "--{flag} needs {NQ} comma-separated numbers ({}), got {}",
+            eom::COORDINATES.join(", "),
+            values.len()
+        ));
+    }
+    if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+        return Err(format!("--{flag}: value {} is not a finite number", i + 1));
+    }
+    Ok(SVector::from_column_slice(values))
+}
+
+fn run_eom(q: &[f64], u: Option<&[f64]>, json: bool) -> ExitCode {
+    let zero = [0.0; NQ];
+    let parsed = state_vector(q, "q").and_then(|q| Ok((q, state_vector(u.unwrap_or(&zero), "u")?)));
+    let (q, u) = match parsed {
+        Ok(v) => v,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let report = jumper::report::EomReport::at(&eom::Model::default(), &q, &u);
+    if json {
+        println!("{}", report.to_json());
+    } else {
+        print!("{}", report.to_text());
+    }
+    ExitCode::SUCCESS
+}
