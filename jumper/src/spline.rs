@@ -34,11 +34,13 @@ pub struct CubicSpline {
 
 #[derive(Debug, Clone, PartialEq)]
 enum Knots {
-    /// `t_i = t0 + i h`, `i = 0..n`.
+    /// `t_i = t0 + i h`, `i = 0..n`; `inv_h = 1 / h` (a multiply is cheaper
+    /// than a divide in the hot path).
     Uniform {
         t0: f64,
         t_end: f64,
         h: f64,
+        inv_h: f64,
         n: usize,
     },
     /// Strictly increasing knots.
@@ -119,7 +121,13 @@ impl CubicSpline {
         }
         let widths = vec![h; n - 1];
         Ok(Self {
-            knots: Knots::Uniform { t0, t_end, h, n },
+            knots: Knots::Uniform {
+                t0,
+                t_end,
+                h,
+                inv_h: 1.0 / h,
+                n,
+            },
             pieces: build_pieces(&widths, values),
         })
     }
@@ -180,7 +188,9 @@ impl CubicSpline {
     /// If `i >= self.len()` (a programming error, not user input).
     pub fn knot(&self, i: usize) -> f64 {
         match &self.knots {
-            Knots::Uniform { t0, t_end, h, n } => {
+            Knots::Uniform {
+                t0, t_end, h, n, ..
+            } => {
                 assert!(i < *n, "knot index {i} out of range for {n} knots");
                 if i + 1 == *n {
                     *t_end
@@ -230,8 +240,10 @@ impl CubicSpline {
     fn locate(&self, t: f64) -> (&[f64; 4], f64) {
         let last = self.pieces.len() - 1;
         match &self.knots {
-            Knots::Uniform { t0, h, .. } => {
-                let s = (t - t0) / h;
+            Knots::Uniform { t0, h, inv_h, .. } => {
+                // Rounding may pick the neighbouring piece for t within an ulp
+                // of a knot, where the pieces agree to round-off (C2 spline).
+                let s = (t - t0) * inv_h;
                 // `as usize` saturates: negative and NaN give 0, huge gives MAX.
                 let i = if s > 0.0 { (s as usize).min(last) } else { 0 };
                 (&self.pieces[i], t - (t0 + h * i as f64))
