@@ -752,3 +752,47 @@ pub fn default_speed(coordinate: &str) -> String {
         _ => format!("u_{coordinate}"),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Parses `src` as one expression and evaluates it with `x = 3`.
+    fn value(src: &str) -> f64 {
+        let mut p = Parser {
+            toks: lex(src),
+            pos: 0,
+            errors: Vec::new(),
+            depth: 0,
+        };
+        let e = p.expr().expect("parses");
+        assert_eq!(p.peek_tok(), &Tok::Eof, "all of {src:?} is consumed");
+        e.eval(&|n| (n == "x").then_some(3.0)).expect("evaluates")
+    }
+
+    #[test]
+    fn precedence_and_associativity() {
+        assert_eq!(value("2*3+4"), 10.0);
+        assert_eq!(value("2+3*4"), 14.0);
+        assert_eq!(value("10-4-3"), 3.0);
+        assert_eq!(value("12/2/3"), 2.0);
+        assert_eq!(value("-x^2"), -9.0);
+        assert_eq!(value("(-x)^2"), 9.0);
+        assert_eq!(value("x^-1"), 1.0 / 3.0);
+        assert_eq!(value("2*-x"), -6.0);
+        assert_eq!(value("--x"), 3.0);
+        assert_eq!(value("1e-3*1000"), 1.0);
+        assert_eq!(value("sqrt(x*x + 16)"), 5.0);
+        assert!((value("pi/2 - x") - (std::f64::consts::FRAC_PI_2 - 3.0)).abs() < 1e-15);
+        assert!((value("sin(x)^2 + cos(x)^2") - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn default_speed_names() {
+        assert_eq!(default_speed("q1"), "u1");
+        assert_eq!(default_speed("q12"), "u12");
+        assert_eq!(default_speed("q"), "u_q");
+        assert_eq!(default_speed("theta"), "u_theta");
+        assert_eq!(default_speed("qa"), "u_qa");
+    }
+}
