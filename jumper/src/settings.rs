@@ -525,8 +525,11 @@ impl Spans {
 
 /// 1-based line and column (in characters) of byte `offset` in `text`.
 fn line_column(text: &str, offset: usize) -> (usize, usize) {
-    let offset = offset.min(text.len());
-    let before = text.get(..offset).unwrap_or(text);
+    let mut offset = offset.min(text.len());
+    while !text.is_char_boundary(offset) {
+        offset -= 1;
+    }
+    let before = &text[..offset];
     let line_start = before.rfind('\n').map_or(0, |i| i + 1);
     let line = before.matches('\n').count() + 1;
     (line, before[line_start..].chars().count() + 1)
@@ -1256,6 +1259,37 @@ hip   = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10.5]
         let mut c = c;
         c.curves_mut()[3][0] = 7.0;
         assert_eq!(c.hip[0], 7.0);
+    }
+
+    #[test]
+    fn mangled_files_give_errors_not_panics() {
+        let text = format!("{SCHEMA_EXAMPLE}# é ü\n");
+        let cuts: Vec<usize> = (0..=text.len())
+            .filter(|&i| text.is_char_boundary(i))
+            .collect();
+        for &i in &cuts {
+            for insert in [
+                "", "é", "[", "]", "=", "\"", "nan", "\n", "[[x]]\n", "1e999",
+            ] {
+                let mut mangled = text[..i].to_string();
+                mangled.push_str(insert);
+                // Delete the next character when inserting nothing.
+                let rest = &text[i..];
+                let skip = if insert.is_empty() {
+                    rest.chars().next().map_or(0, char::len_utf8)
+                } else {
+                    0
+                };
+                mangled.push_str(&rest[skip..]);
+                if let Err(e) = load(&mangled) {
+                    let message = e.to_string();
+                    assert!(message.starts_with("lab.toml"), "{message}");
+                    if let Some(line) = e.line {
+                        assert!(line <= mangled.lines().count() + 1, "{message}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]
