@@ -512,3 +512,47 @@ fn topological_order_keeps_file_order_otherwise() {
     let joints: Vec<&str> = m.joints.iter().map(|j| j.name.as_str()).collect();
     assert_eq!(joints, ["ja", "jb", "jc", "jd"]);
 }
+
+#[test]
+fn duplicate_gravity_and_dimension() {
+    assert_eq!(
+        first(&format!("{HEAD}gravity = (0, 0)\n{A}{JA}")),
+        "t.model:4:1: error: duplicate gravity (first given at 3:11)"
+    );
+    assert_eq!(
+        first(&format!("model m\nplanar\nplanar\n")),
+        "t.model:3:1: error: duplicate dimension (first given at 2:1)"
+    );
+}
+
+#[test]
+fn function_and_power_syntax() {
+    let body = |mass: &str| {
+        with(&format!(
+            "body a {{ mass = {mass} inertia = 1 com = (0, 0) }}\n{JA}"
+        ))
+    };
+    assert_eq!(
+        first(&body("sin + 1")),
+        "t.model:4:21: error: expected '(' after function `sin`, found '+'"
+    );
+    assert_eq!(
+        first(&body("g^2^2")),
+        "t.model:4:20: error: chained '^' is ambiguous: use parentheses, e.g. (x^2)^3"
+    );
+    assert_eq!(
+        first(&body("(g")),
+        "t.model:4:20: error: expected ')' to close '(', found name `inertia`"
+    );
+    let m = parse(&body("(g/9.81)^2 * sqrt(4) - -1"), "t.model").unwrap();
+    assert_eq!(m.eval_default(&m.bodies[0].mass), Some(3.0));
+}
+
+#[test]
+fn too_deep_nesting() {
+    let deep = format!("model m\ngravity = ({}", "(".repeat(200));
+    assert_eq!(
+        first(&deep),
+        "t.model:2:76: error: expression nested too deeply (more than 64 levels)"
+    );
+}
