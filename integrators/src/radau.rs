@@ -200,7 +200,6 @@ where
     DefaultAllocator: Allocator<D> + Allocator<D, D>,
 {
     config: RadauConfig,
-    n: usize,
     // Time and step.
     t: f64,
     t_prev: f64,
@@ -340,7 +339,6 @@ where
         }
 
         let mut s = Radau5 {
-            n,
             t: t0,
             t_prev: t0,
             t_end,
@@ -419,7 +417,7 @@ where
 
     /// scal_i = atol'_i + rtol' |y_i|.
     fn update_scale(&mut self) {
-        for i in 0..self.n {
+        for i in 0..self.y.len() {
             self.scal[i] = self.atol[i] + self.rtol * self.y[i].abs();
         }
     }
@@ -448,7 +446,7 @@ where
     /// Label 20: E1 = gamma/h - J and E2 = (alpha + i beta)/h - J, factorised (8.17-8.18).
     /// Returns false if either is singular.
     fn factorize(&mut self) -> bool {
-        let n = self.n;
+        let n = self.y.len();
         self.fac1 = GAMMA / self.h;
         self.alphn = ALPHA / self.h;
         self.betan = BETA / self.h;
@@ -484,7 +482,7 @@ where
         let c3q = self.h / self.h_old;
         let c1q = C1 * c3q;
         let c2q = C2 * c3q;
-        for i in 0..self.n {
+        for i in 0..self.y.len() {
             let (ak1, ak2, ak3) = (self.cont1[i], self.cont2[i], self.cont3[i]);
             let z1 = c1q * (ak1 + (c1q - C2M1) * (ak2 + (c1q - C1M1) * ak3));
             let z2 = c2q * (ak1 + (c2q - C2M1) * (ak2 + (c2q - C1M1) * ak3));
@@ -518,7 +516,7 @@ where
     /// On return z1..z3 hold the increments of W.
     fn newton_increment(&mut self) {
         let (fac1, alphn, betan) = (self.fac1, self.alphn, self.betan);
-        for i in 0..self.n {
+        for i in 0..self.y.len() {
             let (a1, a2, a3) = (self.z1[i], self.z2[i], self.z3[i]);
             let s2 = -self.w2[i];
             let s3 = -self.w3[i];
@@ -528,7 +526,7 @@ where
             self.z2[i] = b2 + s2 * alphn - s3 * betan;
             self.z3[i] = b3 + s3 * alphn + s2 * betan;
         }
-        let n = self.n;
+        let n = self.y.len();
         lu_solve_real(
             n,
             self.e1.as_slice(),
@@ -549,7 +547,7 @@ where
     fn newton<P: OdeProblem<D>>(&mut self, problem: &mut P) -> NewtonOutcome {
         let nit = self.config.max_newton_iterations;
         let fixed = self.config.fixed_step.is_some();
-        let n3 = (3 * self.n) as f64;
+        let n3 = (3 * self.y.len()) as f64;
         let mut newt = 0usize;
         self.faccon = self.faccon.max(self.config.uround).powf(FACCON_EXPONENT);
         self.theta = self.config.jacobian_reuse_theta.abs();
@@ -564,7 +562,7 @@ where
             self.stats.newton_iterations += 1;
             newt += 1;
             let mut sum = 0.0;
-            for i in 0..self.n {
+            for i in 0..self.y.len() {
                 let d1 = self.z1[i] / self.scal[i];
                 let d2 = self.z2[i] / self.scal[i];
                 let d3 = self.z3[i] / self.scal[i];
@@ -598,7 +596,7 @@ where
             }
             dynold = dyno.max(self.config.uround);
             // W += increment, Z = T W.
-            for i in 0..self.n {
+            for i in 0..self.y.len() {
                 let f1 = self.w1[i] + self.z1[i];
                 let f2 = self.w2[i] + self.z2[i];
                 let f3 = self.w3[i] + self.z3[i];
@@ -617,7 +615,7 @@ where
 
     /// The filtered error estimate (radau5.f ESTRAD, IJOB = 1), scaled RMS norm.
     fn error_estimate<P: OdeProblem<D>>(&mut self, problem: &mut P) -> f64 {
-        let n = self.n;
+        let n = self.y.len();
         let hee1 = DD1 / self.h;
         let hee2 = DD2 / self.h;
         let hee3 = DD3 / self.h;
@@ -676,7 +674,7 @@ where
         } else {
             self.t + self.h
         };
-        for i in 0..self.n {
+        for i in 0..self.y.len() {
             self.y[i] += self.z3[i];
             let z1 = self.z1[i];
             let z2 = self.z2[i];
@@ -753,7 +751,7 @@ where
         let cfac = self.config.safety * (1.0 + 2.0 * nit);
         let fac = self.config.safety.min(cfac / (newt as f64 + 2.0 * nit));
         let (facl, facr) = (self.config.max_increase, self.config.max_decrease);
-        let mut quot = facr.max(facl.min(err.powf(0.25) / fac));
+        let mut quot = facr.max(facl.min(err.sqrt().sqrt() / fac));
         let mut hnew = self.h / quot;
 
         if err >= 1.0 {
@@ -782,7 +780,7 @@ where
         if self.config.predictive {
             // Gustafsson's predictive controller (8.25).
             if self.stats.accepted_steps > 1 {
-                let facgus = (self.h_acc / self.h) * (err * err / self.err_acc).powf(0.25)
+                let facgus = (self.h_acc / self.h) * (err * err / self.err_acc).sqrt().sqrt()
                     / self.config.safety;
                 let facgus = facr.max(facl.min(facgus));
                 quot = quot.max(facgus);
@@ -916,7 +914,7 @@ where
     /// The collocation polynomial of the last step (radau5.f CONTR5).
     fn dense_into(&self, t: f64, out: &mut OVector<f64, D>) {
         let s = (t - self.t) / self.h_old;
-        for i in 0..self.n {
+        for i in 0..self.y.len() {
             out[i] = self.y[i]
                 + s * (self.cont1[i] + (s - C2M1) * (self.cont2[i] + (s - C1M1) * self.cont3[i]));
         }
@@ -970,8 +968,10 @@ where
 // fixed-size systems allocate nothing).
 // ---------------------------------------------------------------------------
 
-/// Factorises `a` in place (multipliers stored negated below the diagonal).
+/// Factorises `a` in place (multipliers stored negated below the diagonal,
+/// reciprocal pivots on it).
 /// Returns false if a zero pivot is met.
+#[inline(always)]
 fn lu_real(n: usize, a: &mut [f64], ip: &mut [usize]) -> bool {
     for k in 0..n {
         let col = k * n;
@@ -989,12 +989,15 @@ fn lu_real(n: usize, a: &mut [f64], ip: &mut [usize]) -> bool {
         if t == 0.0 || !t.is_finite() {
             return false;
         }
+        let inv = 1.0 / t;
         if k + 1 == n {
+            a[col + k] = inv;
             break;
         }
         a[col + m] = a[col + k];
-        a[col + k] = t;
-        let rinv = -1.0 / t;
+        // The diagonal keeps 1/pivot so that solves multiply instead of divide.
+        a[col + k] = inv;
+        let rinv = -inv;
         for i in k + 1..n {
             a[col + i] *= rinv;
         }
@@ -1013,6 +1016,7 @@ fn lu_real(n: usize, a: &mut [f64], ip: &mut [usize]) -> bool {
 }
 
 /// Solves A x = b with the factors of [`lu_real`], b overwritten by x.
+#[inline(always)]
 fn lu_solve_real(n: usize, a: &[f64], ip: &[usize], b: &mut [f64]) {
     for k in 0..n.saturating_sub(1) {
         let m = ip[k];
@@ -1025,7 +1029,7 @@ fn lu_solve_real(n: usize, a: &[f64], ip: &[usize], b: &mut [f64]) {
     }
     for k in (0..n).rev() {
         let col = k * n;
-        b[k] /= a[col + k];
+        b[k] *= a[col + k];
         let t = -b[k];
         for i in 0..k {
             b[i] += a[col + i] * t;
@@ -1034,6 +1038,7 @@ fn lu_solve_real(n: usize, a: &[f64], ip: &[usize], b: &mut [f64]) {
 }
 
 /// Complex version of [`lu_real`] on separate real and imaginary parts.
+#[inline(always)]
 fn lu_complex(n: usize, ar: &mut [f64], ai: &mut [f64], ip: &mut [usize]) -> bool {
     for k in 0..n {
         let col = k * n;
@@ -1051,16 +1056,19 @@ fn lu_complex(n: usize, ar: &mut [f64], ai: &mut [f64], ip: &mut [usize]) -> boo
         if (tr == 0.0 && ti == 0.0) || !(tr.is_finite() && ti.is_finite()) {
             return false;
         }
+        // 1/t, kept on the diagonal so that solves multiply instead of divide.
+        let den = tr * tr + ti * ti;
+        let (vr, vi) = (tr / den, -ti / den);
         if k + 1 == n {
+            ar[col + k] = vr;
+            ai[col + k] = vi;
             break;
         }
         ar[col + m] = ar[col + k];
         ai[col + m] = ai[col + k];
-        ar[col + k] = tr;
-        ai[col + k] = ti;
-        // r = -1 / t
-        let den = tr * tr + ti * ti;
-        let (rr, ri) = (-tr / den, ti / den);
+        ar[col + k] = vr;
+        ai[col + k] = vi;
+        let (rr, ri) = (-vr, -vi);
         for i in k + 1..n {
             let (xr, xi) = (ar[col + i], ai[col + i]);
             ar[col + i] = xr * rr - xi * ri;
@@ -1086,6 +1094,7 @@ fn lu_complex(n: usize, ar: &mut [f64], ai: &mut [f64], ip: &mut [usize]) -> boo
 }
 
 /// Solves A x = b with the factors of [`lu_complex`]; b = br + i bi overwritten by x.
+#[inline(always)]
 fn lu_solve_complex(
     n: usize,
     ar: &[f64],
@@ -1111,9 +1120,8 @@ fn lu_solve_complex(
     for k in (0..n).rev() {
         let col = k * n;
         let (dr, di) = (ar[col + k], ai[col + k]);
-        let den = dr * dr + di * di;
         let (xr, xi) = (br[k], bi[k]);
-        let (qr, qi) = ((xr * dr + xi * di) / den, (xi * dr - xr * di) / den);
+        let (qr, qi) = (xr * dr - xi * di, xr * di + xi * dr);
         br[k] = qr;
         bi[k] = qi;
         for i in 0..k {

@@ -1,0 +1,238 @@
+//! Radau5: order of convergence with fixed steps, dense-output order, the dynamic-size
+//! path against the fixed-size one, and the driver's output modes.
+
+use integrators::radau::{Radau5, RadauConfig};
+use integrators::testset::{self, Robertson};
+use integrators::{Method, OdeProblem, Options, Output, Status, Stepper, solve, solve_ivp};
+use nalgebra::{Const, DMatrix, DVector, Dyn, OMatrix, SVector, Vector2};
+
+/// y1' = -y2 + y1 (1 - r^2), y2' = y1 + y2 (1 - r^2): nonlinear, with exact solution
+/// (cos t, sin t) from (1, 0). No analytic Jacobian (the finite-difference path).
+struct Circle;
+
+impl OdeProblem<Const<2>> for Circle {
+    fn dim(&self) -> Const<2> {
+        Const
+    }
+    fn rhs(&mut self, _t: f64, y: &Vector2<f64>, dy: &mut Vector2<f64>) {
+        let g = 1.0 - y[0] * y[0] - y[1] * y[1];
+        dy[0] = -y[1] + y[0] * g;
+        dy[1] = y[0] + y[1] * g;
+    }
+}
+
+fn exact(t: f64) -> Vector2<f64> {
+    Vector2::new(t.cos(), t.sin())
+}
+
+/// Least-squares slope of log(err) against log(h).
+fn slope(h: &[f64], err: &[f64]) -> f64 {
+    let x: Vec<f64> = h.iter().map(|v| v.ln()).collect();
+    let y: Vec<f64> = err.iter().map(|v| v.ln()).collect();
+    let n = x.len() as f64;
+    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
+    let sxy: f64 = x.iter().zip(&y).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let sxx: f64 = x.iter().map(|a| (a - mx) * (a - mx)).sum();
+    sxy / sxx
+}
+
+const T_END: f64 = 2.0;
+
+/// Fixed-step Radau5 on Circle with `steps` steps: (error at T_END, max dense-output
+/// error at the middle of each step).
+fn fixed_run(steps: usize) -> (f64, f64) {
+    let h = T_END / steps as f64;
+    let config = RadauConfig {
+        fixed_step: Some(h),
+        max_newton_iterations: 30,
+        ..Default::default()
+    };
+    let options = Options::with_tol(1e-13, 1e-13);
+    let mut p = Circle;
+    let mut s = Radau5::with_config(&mut p, 0.0, exact(0.0), T_END, &options, config).unwrap();
+    let mut dense_err: f64 = 0.0;
+    let mut out = Vector2::zeros();
+    while s.t() != T_END {
+        s.step(&mut p).unwrap();
+        let tm = 0.5 * (s.t_prev() + s.t());
+        s.dense_into(tm, &mut out);
+        dense_err = dense_err.max((out - exact(tm)).norm());
+    }
+    assert_eq!(s.stats().accepted_steps, steps);
+    ((s.y() - exact(T_END)).norm(), dense_err)
+}
+
+#[test]
+fn fixed_step_order_is_five_and_dense_output_order_four() {
+    let steps = [10, 14, 20, 28, 40];
+    let h: Vec<f64> = steps.iter().map(|&n| T_END / n as f64).collect();
+    let (end, dense): (Vec<f64>, Vec<f64>) = steps.iter().map(|&n| fixed_run(n)).unzip();
+    println!("h {h:?}\nend errors {end:?}\ndense errors {dense:?}");
+    let p = slope(&h, &end);
+    assert!((p - 5.0).abs() < 0.3, "observed order {p}");
+    // The collocation polynomial has the stage order 3: its error is O(h^4).
+    let q = slope(&h, &dense);
+    assert!((q - 4.0).abs() < 0.3, "observed dense-output order {q}");
+}
+
+/// Robertson with run-time size.
+struct RobertsonDyn;
+
+impl OdeProblem<Dyn> for RobertsonDyn {
+    fn dim(&self) -> Dyn {
+        Dyn(3)
+    }
+    fn rhs(&mut self, t: f64, y: &DVector<f64>, dy: &mut DVector<f64>) {
+        let mut f = SVector::<f64, 3>::zeros();
+        Robertson.rhs(
+            t,
+            &SVector::<f64, 3>::from_column_slice(y.as_slice()),
+            &mut f,
+        );
+        dy.copy_from_slice(f.as_slice());
+    }
+    fn jacobian(&mut self, t: f64, y: &DVector<f64>, jac: &mut DMatrix<f64>) -> bool {
+        let mut j = OMatrix::<f64, Const<3>, Const<3>>::zeros();
+        Robertson.jacobian(
+            t,
+            &SVector::<f64, 3>::from_column_slice(y.as_slice()),
+            &mut j,
+        );
+        jac.copy_from_slice(j.as_slice());
+        true
+    }
+}
+
+#[test]
+fn dynamic_size_solves_exactly_like_fixed_size() {
+    let (mut p, spec) = testset::rober();
+    let options = Options::with_tol(spec.rtol, spec.atol);
+    let fixed = solve(
+        Radau5::new(&mut p, spec.t0, spec.y0_vector(), spec.t_end, &options).unwrap(),
+        &mut p,
+        Output::Steps,
+        &mut [],
+    )
+    .unwrap();
+    let mut pd = RobertsonDyn;
+    let y0 = DVector::from_column_slice(&spec.y0);
+    let dynamic = solve(
+        Radau5::new(&mut pd, spec.t0, y0, spec.t_end, &options).unwrap(),
+        &mut pd,
+        Output::Steps,
+        &mut [],
+    )
+    .unwrap();
+    assert_eq!(fixed.stats, dynamic.stats);
+    assert_eq!(fixed.t, dynamic.t);
+    for (a, b) in fixed.y.iter().zip(&dynamic.y) {
+        assert_eq!(a.as_slice(), b.as_slice());
+    }
+}
+
+#[test]
+fn output_modes_record_what_was_asked() {
+    let options = Options::with_tol(1e-8, 1e-10);
+    let mut p = Circle;
+    // Every step, from t0 to t_end.
+    let steps = solve_ivp(
+        Method::Radau5,
+        &mut p,
+        0.0,
+        exact(0.0),
+        T_END,
+        &options,
+        Output::Steps,
+        &mut [],
+    )
+    .unwrap();
+    assert_eq!(steps.status, Status::Finished);
+    assert_eq!(steps.t.len(), steps.stats.accepted_steps + 1);
+    assert_eq!(steps.t[0], 0.0);
+    assert_eq!(*steps.t.last().unwrap(), T_END);
+    assert!(steps.t.windows(2).all(|w| w[1] > w[0]));
+    for (t, y) in steps.t.iter().zip(&steps.y) {
+        assert!((y - exact(*t)).norm() < 1e-6, "t = {t}");
+    }
+    // Requested times, interpolated.
+    let times: Vec<f64> = (0..=20).map(|k| k as f64 * 0.1).collect();
+    let at = solve_ivp(
+        Method::Radau5,
+        &mut p,
+        0.0,
+        exact(0.0),
+        T_END,
+        &options,
+        Output::Times(times.clone()),
+        &mut [],
+    )
+    .unwrap();
+    assert_eq!(at.t, times);
+    for (t, y) in at.t.iter().zip(&at.y) {
+        assert!(
+            (y - exact(*t)).norm() < 1e-6,
+            "t = {t}: {}",
+            (y - exact(*t)).norm()
+        );
+    }
+    // Dense: the solution anywhere afterwards.
+    let dense = solve_ivp(
+        Method::Radau5,
+        &mut p,
+        0.0,
+        exact(0.0),
+        T_END,
+        &options,
+        Output::Dense,
+        &mut [],
+    )
+    .unwrap();
+    assert_eq!(dense.dense.len(), dense.stats.accepted_steps);
+    for k in 0..=200 {
+        let t = k as f64 * 0.01;
+        let y = dense.sample(t).expect("inside the span");
+        assert!((y - exact(t)).norm() < 1e-6, "t = {t}");
+    }
+    assert!(dense.sample(2.5).is_none());
+}
+
+#[test]
+fn backward_integration_works() {
+    let options = Options::with_tol(1e-8, 1e-10);
+    let mut p = Circle;
+    let sol = solve_ivp(
+        Method::Radau5,
+        &mut p,
+        T_END,
+        exact(T_END),
+        0.0,
+        &options,
+        Output::Steps,
+        &mut [],
+    )
+    .unwrap();
+    let (t, y) = sol.last().unwrap();
+    assert_eq!(t, 0.0);
+    assert!((y - exact(0.0)).norm() < 1e-6);
+    assert!(sol.t.windows(2).all(|w| w[1] < w[0]));
+}
+
+#[test]
+fn dense_segment_matches_dense_into() {
+    let options = Options::with_tol(1e-6, 1e-8);
+    let mut p = Circle;
+    let mut s = Radau5::new(&mut p, 0.0, exact(0.0), T_END, &options).unwrap();
+    let mut a = Vector2::zeros();
+    let mut b = Vector2::zeros();
+    for _ in 0..5 {
+        s.step(&mut p).unwrap();
+        let seg = s.dense_segment();
+        for k in 0..=4 {
+            let t = s.t_prev() + (s.t() - s.t_prev()) * k as f64 / 4.0;
+            s.dense_into(t, &mut a);
+            seg.eval_into(t, &mut b);
+            assert!((a - b).norm() < 1e-14, "{a} vs {b}");
+        }
+        assert!((seg.coeffs[0] - s.y()).norm() == 0.0);
+    }
+}
