@@ -520,7 +520,7 @@ fn duplicate_gravity_and_dimension() {
         "t.model:4:1: error: duplicate gravity (first given at 3:11)"
     );
     assert_eq!(
-        first(&format!("model m\nplanar\nplanar\n")),
+        first("model m\nplanar\nplanar\n"),
         "t.model:3:1: error: duplicate dimension (first given at 2:1)"
     );
 }
