@@ -54,9 +54,9 @@ pub enum SplineError {
     TooFewNodes { found: usize },
     /// The knot and value slices have different lengths.
     LengthMismatch { knots: usize, values: usize },
-    /// A node value, knot or span end is NaN or infinite.
+    /// A node value or knot is NaN or infinite.
     NonFinite { what: &'static str, index: usize },
-    /// The span `[t0, t_end]` is empty or reversed.
+    /// The span `[t0, t_end]` is empty, reversed or not finite.
     BadSpan { t0: f64, t_end: f64 },
     /// Knot `index` is not greater than knot `index - 1` (or the spacing
     /// underflows to zero).
@@ -83,7 +83,7 @@ impl fmt::Display for SplineError {
             Self::NotIncreasing { index } => write!(
                 f,
                 "knot {index} is not greater than knot {}: knots must be strictly increasing",
-                index - 1
+                index.saturating_sub(1)
             ),
         }
     }
@@ -99,24 +99,16 @@ impl CubicSpline {
         if n < 2 {
             return Err(SplineError::TooFewNodes { found: n });
         }
-        if !t0.is_finite() {
-            return Err(SplineError::NonFinite {
-                what: "span start",
-                index: 0,
-            });
-        }
-        if !t_end.is_finite() {
-            return Err(SplineError::NonFinite {
-                what: "span end",
-                index: 0,
-            });
-        }
-        if t_end <= t0 {
+        if !(t0.is_finite() && t_end.is_finite()) || t_end <= t0 {
             return Err(SplineError::BadSpan { t0, t_end });
         }
         check_finite("node value", values)?;
         let h = (t_end - t0) / (n - 1) as f64;
-        if h <= 0.0 || t0 + h <= t0 {
+        if !h.is_finite() {
+            return Err(SplineError::BadSpan { t0, t_end });
+        }
+        if t0 + h <= t0 {
+            // The spacing is below the resolution of t0.
             return Err(SplineError::NotIncreasing { index: 1 });
         }
         let widths = vec![h; n - 1];
@@ -148,6 +140,12 @@ impl CubicSpline {
         let widths: Vec<f64> = knots.windows(2).map(|w| w[1] - w[0]).collect();
         if let Some(i) = widths.iter().position(|&h| h <= 0.0) {
             return Err(SplineError::NotIncreasing { index: i + 1 });
+        }
+        if widths.iter().any(|h| !h.is_finite()) {
+            return Err(SplineError::BadSpan {
+                t0: knots[0],
+                t_end: knots[knots.len() - 1],
+            });
         }
         Ok(Self {
             knots: Knots::General(knots.to_vec()),
@@ -647,12 +645,18 @@ mod tests {
         );
         assert!(matches!(
             CubicSpline::uniform(f64::NAN, 1.0, &[1.0, 2.0]),
-            Err(NonFinite { .. })
+            Err(BadSpan { .. })
         ));
         assert!(matches!(
             CubicSpline::uniform(0.0, f64::INFINITY, &[1.0, 2.0]),
-            Err(NonFinite { .. })
+            Err(BadSpan { .. })
         ));
+        assert_eq!(
+            CubicSpline::uniform(0.5, 0.0, &[1.0; 10])
+                .unwrap_err()
+                .to_string(),
+            "the spline span [0.5, 0] must have t_end > t0 (both finite)"
+        );
         assert_eq!(
             CubicSpline::uniform(0.0, 1.0, &[1.0, 2.0, f64::NAN]),
             Err(NonFinite {
@@ -678,6 +682,14 @@ mod tests {
                 index: 1
             })
         );
+        assert!(matches!(
+            CubicSpline::uniform(-1e308, 1e308, &[1.0; 3]),
+            Err(BadSpan { .. })
+        ));
+        assert!(matches!(
+            CubicSpline::new(&[-1e308, 1e308], &[1.0; 2]),
+            Err(BadSpan { .. })
+        ));
         let message = CubicSpline::new(&[0.0, 2.0, 1.0], &[1.0, 2.0, 3.0])
             .unwrap_err()
             .to_string();
