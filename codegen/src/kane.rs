@@ -68,6 +68,7 @@ impl std::fmt::Display for DeriveError {
 impl std::error::Error for DeriveError {}
 
 /// Generalized inertia forces: the mass matrix M and velocity-product vector c.
+#[allow(clippy::needless_range_loop)] // (r, s) index M symmetrically, as the formula reads
 pub fn form_frstar(
     pool: &mut ExprPool,
     kin: &mut Kinematics,
@@ -250,7 +251,12 @@ pub fn derive(pool: &mut ExprPool, model: &Model) -> Result<Equations, DeriveErr
     }
 
     // Sanity: the derivation must not leave generalized speeds in M or g.
-    debug_assert!(mass_matrix.iter().flatten().all(|&e| !depends_on_u(pool, e, n)));
+    debug_assert!(
+        mass_matrix
+            .iter()
+            .flatten()
+            .all(|&e| !depends_on_u(pool, e, n))
+    );
 
     Ok(Equations {
         n,
