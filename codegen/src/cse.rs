@@ -8,7 +8,7 @@
 
 use std::collections::HashMap;
 
-use crate::expr::{ExprPool, Id, Node, Stage};
+use crate::expr::{ExprPool, Id, Node, Stage, Sym};
 
 /// Where a node is evaluated.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -20,16 +20,32 @@ pub enum Context {
 }
 
 /// Whether a node is a leaf in the given context (not descended into).
+/// Trig leaves are not: they stand for their angle or their expansion.
 pub fn is_leaf(pool: &ExprPool, id: Id, ctx: Context) -> bool {
     match pool.node(id) {
+        Node::Sym(Sym::CosAngle(_) | Sym::SinAngle(_)) => false,
         Node::Const(_) | Node::Sym(_) => true,
         _ => ctx == Context::State && pool.stage(id) != Stage::State,
     }
 }
 
-/// Children of a node as the emitter sees them.
+/// Children of a node as the emitter sees them: a trig leaf depends on its
+/// expansion, or on its angle if it is basic.
 pub fn children(pool: &ExprPool, id: Id) -> Vec<Id> {
     match pool.node(id) {
+        Node::Sym(Sym::CosAngle(k)) | Node::Sym(Sym::SinAngle(k)) => {
+            let def = pool.trig_def(*k);
+            match def.expansion {
+                Some((c, s)) => {
+                    vec![if matches!(pool.node(id), Node::Sym(Sym::CosAngle(_))) {
+                        c
+                    } else {
+                        s
+                    }]
+                }
+                None => vec![def.angle],
+            }
+        }
         Node::Const(_) | Node::Sym(_) => Vec::new(),
         Node::Add(xs) | Node::Mul(xs) => xs.clone(),
         Node::Pow(x, _) | Node::Sin(x) | Node::Cos(x) | Node::Sqrt(x) => vec![*x],

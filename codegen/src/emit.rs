@@ -53,7 +53,6 @@ struct FnEmitter<'a> {
     names: &'a Names,
     uses: HashMap<Id, usize>,
     done: HashMap<Id, TokenStream>,
-    trig_done: HashSet<usize>,
     lets: Vec<TokenStream>,
     ops: OpCounts,
     temps: usize,
@@ -79,7 +78,6 @@ impl<'a> FnEmitter<'a> {
             names,
             uses,
             done: HashMap::new(),
-            trig_done: HashSet::new(),
             lets: Vec::new(),
             ops: OpCounts::default(),
             temps: 0,
@@ -194,29 +192,58 @@ impl<'a> FnEmitter<'a> {
             }
             Sym::CosAngle(k) | Sym::SinAngle(k) => {
                 let (s_name, c_name) = self.trig_names(k);
-                if self.trig_done.insert(k) {
-                    let def = self.pool.trig_def(k);
-                    match def.expansion {
-                        None => {
-                            let a = self.operand(def.angle);
-                            let a = paren(a, Prec::Atom);
+                let is_cos = matches!(s, Sym::CosAngle(_));
+                let name = if is_cos {
+                    c_name.clone()
+                } else {
+                    s_name.clone()
+                };
+                // Each trig leaf is bound once; basic angles take one sin_cos
+                // when both values are used, compound ones come from the
+                // addition theorems.
+                let leaf = self.pool.sym(s);
+                if self.done.contains_key(&leaf) {
+                    return quote!(#name);
+                }
+                let def = self.pool.trig_def(k);
+                match def.expansion {
+                    None => {
+                        let other = if is_cos {
+                            Sym::SinAngle(k)
+                        } else {
+                            Sym::CosAngle(k)
+                        };
+                        let other_leaf = self.pool.sym(other);
+                        let both = self.uses.contains_key(&other_leaf);
+                        let a = self.operand(def.angle);
+                        let a = paren(a, Prec::Atom);
+                        if both {
                             self.ops.trig += 2;
-                            self.lets.push(quote!(let (#s_name, #c_name) = #a.sin_cos();));
-                        }
-                        Some((c, s)) => {
-                            // A combination, from the addition theorems.
-                            let ct = self.root(c);
-                            self.lets.push(quote!(let #c_name = #ct;));
-                            let st = self.root(s);
-                            self.lets.push(quote!(let #s_name = #st;));
+                            self.lets
+                                .push(quote!(let (#s_name, #c_name) = #a.sin_cos();));
+                            self.done.insert(
+                                other_leaf,
+                                if is_cos {
+                                    quote!(#s_name)
+                                } else {
+                                    quote!(#c_name)
+                                },
+                            );
+                        } else if is_cos {
+                            self.ops.trig += 1;
+                            self.lets.push(quote!(let #c_name = #a.cos();));
+                        } else {
+                            self.ops.trig += 1;
+                            self.lets.push(quote!(let #s_name = #a.sin();));
                         }
                     }
+                    Some((c, sn)) => {
+                        let t = self.root(if is_cos { c } else { sn });
+                        self.lets.push(quote!(let #name = #t;));
+                    }
                 }
-                if matches!(s, Sym::CosAngle(_)) {
-                    quote!(#c_name)
-                } else {
-                    quote!(#s_name)
-                }
+                self.done.insert(leaf, quote!(#name));
+                quote!(#name)
             }
         }
     }
@@ -240,7 +267,9 @@ impl<'a> FnEmitter<'a> {
                 let (neg, ts, p) = self.product(&fs);
                 (neg, (ts, p))
             }
-            Node::Const(b) if f64::from_bits(b) < 0.0 => (true, (lit(-f64::from_bits(b)), Prec::Atom)),
+            Node::Const(b) if f64::from_bits(b) < 0.0 => {
+                (true, (lit(-f64::from_bits(b)), Prec::Atom))
+            }
             _ => (false, self.operand(id)),
         }
     }
@@ -278,7 +307,11 @@ impl<'a> FnEmitter<'a> {
         for (neg, t) in iter {
             self.ops.add += 1;
             let t = paren(t, Prec::Mul);
-            ts = if neg { quote!(#ts - #t) } else { quote!(#ts + #t) };
+            ts = if neg {
+                quote!(#ts - #t)
+            } else {
+                quote!(#ts + #t)
+            };
         }
         (ts, Prec::Add)
     }
@@ -444,7 +477,10 @@ fn emit_roots_bound(
     bound: usize,
 ) -> Emitted {
     let roots: Vec<Id> = match ctx {
-        Context::State => roots.iter().map(|&r| crate::cse::collect(pool, r)).collect(),
+        Context::State => roots
+            .iter()
+            .map(|&r| crate::cse::collect(pool, r))
+            .collect(),
         Context::Params => roots.to_vec(),
     };
     let roots = &roots[..];
@@ -485,6 +521,14 @@ pub struct Report {
     pub constant_slots: usize,
     /// Every generated function, by name.
     pub functions: Vec<(String, OpCounts)>,
+}
+
+fn header_comment(model: &Model) -> String {
+    format!(
+        "// Equations of motion of the `{}` model, generated by `codegen` from `{}`.\n\
+         // Do not edit: change the model file and rebuild.\n",
+        model.name, model.source
+    )
 }
 
 /// Generates the formatted Rust source of a model's equations of motion.
@@ -570,7 +614,14 @@ pub fn generate_source(
         });
     }
     {
-        let e = emit_roots_bound(pool, &mut slots, &names, Context::State, &upper, upper.len());
+        let e = emit_roots_bound(
+            pool,
+            &mut slots,
+            &names,
+            Context::State,
+            &upper,
+            upper.len(),
+        );
         let m = matrix_tokens(&e.roots);
         let body = &e.body;
         report.functions.push(("mass_matrix".into(), e.ops));
@@ -778,7 +829,11 @@ pub fn generate_source(
     } else {
         ce.roots.clone()
     };
-    let p_arg = if ce.uses_params { quote!(p) } else { quote!(_p) };
+    let p_arg = if ce.uses_params {
+        quote!(p)
+    } else {
+        quote!(_p)
+    };
 
     // Static tables.
     let np_ = model.parameters.len();
@@ -791,7 +846,10 @@ pub fn generate_source(
             let doc = format!(
                 "{}{}",
                 p.description.clone().unwrap_or_default(),
-                p.unit.as_ref().map(|u| format!(" [{u}]")).unwrap_or_default()
+                p.unit
+                    .as_ref()
+                    .map(|u| format!(" [{u}]"))
+                    .unwrap_or_default()
             );
             quote!(#[doc = #doc] pub #id: f64,)
         })
@@ -868,12 +926,7 @@ pub fn generate_source(
         .collect();
     let model_name = &model.name;
     let source = &model.source;
-    let header = format!(
-        " Equations of motion of the `{}` model, generated by `codegen` from `{}`.\n Do not edit: change the model file and rebuild.",
-        model.name, model.source
-    );
     let file = quote! {
-        #![doc = #header]
         use nalgebra::{SMatrix, SVector, Vector2};
 
         /// Name of the model this file was generated from.
@@ -1012,6 +1065,12 @@ pub fn generate_source(
             [#(#const_vals),*]
         }
     };
-    let parsed: syn::File = syn::parse2(file).map_err(|e| format!("internal error: generated code does not parse: {e}"))?;
-    Ok((prettyplease::unparse(&parsed), report))
+    let parsed: syn::File = syn::parse2(file)
+        .map_err(|e| format!("internal error: generated code does not parse: {e}"))?;
+    let text = format!(
+        "{}\n{}",
+        header_comment(model),
+        prettyplease::unparse(&parsed)
+    );
+    Ok((text, report))
 }

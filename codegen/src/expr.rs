@@ -80,7 +80,11 @@ pub struct TrigDef {
 }
 
 fn bits(x: f64) -> u64 {
-    if x == 0.0 { 0.0f64.to_bits() } else { x.to_bits() }
+    if x == 0.0 {
+        0.0f64.to_bits()
+    } else {
+        x.to_bits()
+    }
 }
 
 impl ExprPool {
@@ -115,9 +119,11 @@ impl ExprPool {
             Node::Const(_) => Stage::Const,
             Node::Sym(Sym::Param(_)) => Stage::Param,
             Node::Sym(_) => Stage::State,
-            Node::Add(xs) | Node::Mul(xs) => {
-                xs.iter().map(|&x| self.stage(x)).max().unwrap_or(Stage::Const)
-            }
+            Node::Add(xs) | Node::Mul(xs) => xs
+                .iter()
+                .map(|&x| self.stage(x))
+                .max()
+                .unwrap_or(Stage::Const),
             Node::Pow(x, _) | Node::Sin(x) | Node::Cos(x) | Node::Sqrt(x) => self.stage(*x),
         };
         let id = Id(self.nodes.len() as u32);
@@ -517,16 +523,15 @@ mod tests {
             let h = 1e-6;
             let shifted = |d: f64| {
                 move |s: Sym| {
-                    if s == wrt {
-                        leaf(s) + d
-                    } else {
-                        leaf(s)
-                    }
+                    if s == wrt { leaf(s) + d } else { leaf(s) }
                 }
             };
             let fd = (p.eval(f, &shifted(h)) - p.eval(f, &shifted(-h))) / (2.0 * h);
             let exact = p.eval(df, &leaf);
-            assert!((fd - exact).abs() < 1e-8 * exact.abs().max(1.0), "{fd} vs {exact}");
+            assert!(
+                (fd - exact).abs() < 1e-8 * exact.abs().max(1.0),
+                "{fd} vs {exact}"
+            );
         }
     }
 

@@ -7,11 +7,11 @@
 //! subexpressions, hoisted parameter-only terms) -> [`emit`] (Rust source).
 //! Expressions live in an interned DAG ([`expr`]).
 
+pub mod cse;
+pub mod emit;
 pub mod expr;
 pub mod kane;
 pub mod kinematics;
-pub mod cse;
-pub mod emit;
 
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -32,7 +32,9 @@ pub struct Generated {
 }
 
 /// Derives the symbolic equations of a validated model.
-pub fn derive(model: &model_dsl::Model) -> Result<(expr::ExprPool, kane::Equations), kane::DeriveError> {
+pub fn derive(
+    model: &model_dsl::Model,
+) -> Result<(expr::ExprPool, kane::Equations), kane::DeriveError> {
     let mut pool = expr::ExprPool::new();
     let eqs = kane::derive(&mut pool, model)?;
     Ok((pool, eqs))

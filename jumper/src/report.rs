@@ -58,7 +58,11 @@ impl EomReport {
         for r in &self.mass_matrix {
             let _ = writeln!(s, "  {}", row(r));
         }
-        let _ = writeln!(s, "Coriolis/centripetal c (N m):\n  {}", row(&self.coriolis));
+        let _ = writeln!(
+            s,
+            "Coriolis/centripetal c (N m):\n  {}",
+            row(&self.coriolis)
+        );
         let _ = writeln!(s, "gravity g (N m):\n  {}", row(&self.gravity));
         let _ = writeln!(s, "mass centre (m):\n  {}", row(&self.com));
         let _ = writeln!(s, "mass-centre Jacobian (m/rad):");
