@@ -6,7 +6,7 @@
 //! time ([`eom`]).
 
 pub mod eom;
-pub mod report;
 pub mod passive;
+pub mod report;
 pub mod settings;
 pub mod spline;
