@@ -8,7 +8,7 @@
 //!
 //! Step control is the PI controller of dopri5.f ("Lund stabilisation"):
 //! fac = err^(1/5 - 0.75 beta) / err_old^beta with beta = 0.04, safety 0.9,
-//! the ratio hnew/h clamped to [1/10, 5], and no increase right after a rejection.
+//! the ratio hnew/h clamped to [1/5, 10], and no increase right after a rejection.
 
 use nalgebra::allocator::Allocator;
 use nalgebra::{DefaultAllocator, Dim, OVector, U1};
@@ -78,10 +78,10 @@ pub struct DoPriConfig {
     pub uround: f64,
     /// Safety factor (WORK(2) = 0.9).
     pub safety: f64,
-    /// hnew/h >= min_ratio (WORK(3) = 0.2 means hnew/h <= 5; here the bounds directly).
-    pub max_increase: f64,
-    /// hnew/h >= max_decrease (WORK(4) = 10: at most a tenfold decrease).
-    pub max_decrease: f64,
+    /// Bounds of the step ratio, min_step_ratio <= hnew/h <= max_step_ratio
+    /// (dopri5.f WORK(3) = 0.2 and WORK(4) = 10).
+    pub min_step_ratio: f64,
+    pub max_step_ratio: f64,
     /// PI stabilisation exponent beta (WORK(5) = 0.04).
     pub beta: f64,
     /// Fixed-step mode: every step has this size (the last clipped to t_end), no error control.
@@ -93,8 +93,8 @@ impl Default for DoPriConfig {
         DoPriConfig {
             uround: 2.3e-16,
             safety: 0.9,
-            max_increase: 5.0,
-            max_decrease: 0.1,
+            min_step_ratio: 0.2,
+            max_step_ratio: 10.0,
             beta: 0.04,
             fixed_step: None,
         }
@@ -168,9 +168,9 @@ where
         crate::ivp::check_inputs(problem.dim(), t0, &y0, t_end, options)?;
         let consistent = config.safety > 1e-4
             && config.safety < 1.0
-            && config.max_increase >= 1.0
-            && config.max_decrease > 0.0
-            && config.max_decrease <= 1.0
+            && config.min_step_ratio > 0.0
+            && config.min_step_ratio <= 1.0
+            && config.max_step_ratio >= 1.0
             && (0.0..=0.2).contains(&config.beta);
         if !consistent {
             return Err(FailureKind::InvalidInput("inconsistent DoPriConfig"));
@@ -356,8 +356,8 @@ where
             ));
         }
         let expo1 = 0.2 - self.config.beta * 0.75;
-        let facc1 = 1.0 / self.config.max_decrease;
-        let facc2 = 1.0 / self.config.max_increase;
+        let facc1 = 1.0 / self.config.min_step_ratio;
+        let facc2 = 1.0 / self.config.max_step_ratio;
         loop {
             if self.stats.steps() >= self.max_steps {
                 return Err(FailureKind::TooManySteps {

@@ -17,7 +17,7 @@
 //!   err = (gamma/h - J)^-1 [f(x0, y0) + (e1 Z1 + e2 Z2 + e3 Z3)/h], applied once more
 //!   on the first step and after a rejection so that it stays bounded for stiff components.
 //! * Step sizes: the predictive controller of Gustafsson (8.25), a safety factor
-//!   that shrinks with the number of Newton iterations, ratios clamped to [1/8, 5];
+//!   that shrinks with the number of Newton iterations, hnew/h clamped to [0.2, 8];
 //!   the Jacobian is kept when the iteration converged fast, and h and the LU too
 //!   when the step would change by less than 20 %.
 //! * Dense output: the collocation polynomial, stored as divided differences.
@@ -143,10 +143,10 @@ pub struct RadauConfig {
     /// Keep h (and the LU) when hnew/h lies in [keep_low, keep_high] (WORK(5), WORK(6) = 1.0, 1.2).
     pub keep_step_low: f64,
     pub keep_step_high: f64,
-    /// Largest step increase per step, hnew/h <= this (1/WORK(8) with WORK(8) = 0.2: FACL = 5).
-    pub max_increase: f64,
-    /// Largest step decrease per step, hnew/h >= this (1/WORK(9) with WORK(9) = 8: FACR = 1/8).
-    pub max_decrease: f64,
+    /// Bounds of the step ratio, min_step_ratio <= hnew/h <= max_step_ratio
+    /// (WORK(8) = 0.2 and WORK(9) = 8; radau5.f's FACL = 1/WORK(8), FACR = 1/WORK(9)).
+    pub min_step_ratio: f64,
+    pub max_step_ratio: f64,
     /// Gustafsson's predictive controller (IWORK(8) = 1) or the classical one (IWORK(8) = 2).
     pub predictive: bool,
     /// Initial step when `Options::h0` is `None` (radau5.f: H = 0 means 1e-6).
@@ -168,8 +168,8 @@ impl Default for RadauConfig {
             zero_start: false,
             keep_step_low: 1.0,
             keep_step_high: 1.2,
-            max_increase: 5.0,
-            max_decrease: 0.125,
+            min_step_ratio: 0.2,
+            max_step_ratio: 8.0,
             predictive: true,
             default_h0: 1e-6,
             fixed_step: None,
@@ -296,8 +296,8 @@ where
             || !(config.safety > 1e-3 && config.safety < 1.0)
             || config.keep_step_low > 1.0
             || config.keep_step_high < 1.0
-            || config.max_increase < 1.0
-            || config.max_decrease > 1.0
+            || !(config.min_step_ratio > 0.0 && config.min_step_ratio <= 1.0)
+            || config.max_step_ratio < 1.0
         {
             return Err(FailureKind::InvalidInput("inconsistent RadauConfig"));
         }
@@ -750,7 +750,10 @@ where
         let nit = self.config.max_newton_iterations as f64;
         let cfac = self.config.safety * (1.0 + 2.0 * nit);
         let fac = self.config.safety.min(cfac / (newt as f64 + 2.0 * nit));
-        let (facl, facr) = (self.config.max_increase, self.config.max_decrease);
+        let (facl, facr) = (
+            1.0 / self.config.min_step_ratio,
+            1.0 / self.config.max_step_ratio,
+        );
         let mut quot = facr.max(facl.min(err.sqrt().sqrt() / fac));
         let mut hnew = self.h / quot;
 

@@ -1,0 +1,236 @@
+//! Failures are values: blow-up in finite time, NaN right-hand sides, too many
+//! steps and invalid inputs each give a typed error with the time reached and the
+//! solution up to there.
+
+use integrators::testset;
+use integrators::{Atol, FailureKind, Method, OdeProblem, Options, Output, solve_ivp};
+use nalgebra::{Const, Matrix1, Vector1};
+
+/// y' = y^2, y(0) = 1: y = 1/(1 - t) blows up at t = 1.
+struct BlowUp;
+
+impl OdeProblem<Const<1>> for BlowUp {
+    fn dim(&self) -> Const<1> {
+        Const
+    }
+    fn rhs(&mut self, _t: f64, y: &Vector1<f64>, dy: &mut Vector1<f64>) {
+        dy[0] = y[0] * y[0];
+    }
+    fn jacobian(&mut self, _t: f64, y: &Vector1<f64>, jac: &mut Matrix1<f64>) -> bool {
+        jac[(0, 0)] = 2.0 * y[0];
+        true
+    }
+}
+
+/// y' = -1 + 0 * sqrt(y), y(0) = 1: y = 1 - t, but f is NaN once y < 0 (t > 1).
+struct NanAfterOne;
+
+impl OdeProblem<Const<1>> for NanAfterOne {
+    fn dim(&self) -> Const<1> {
+        Const
+    }
+    fn rhs(&mut self, _t: f64, y: &Vector1<f64>, dy: &mut Vector1<f64>) {
+        dy[0] = -1.0 + 0.0 * y[0].sqrt();
+    }
+}
+
+const METHODS: [Method; 2] = [Method::Radau5, Method::DoPri5];
+
+#[test]
+fn blow_up_in_finite_time_is_a_typed_error_near_t_1() {
+    for method in METHODS {
+        let options = Options::with_tol(1e-6, 1e-6);
+        let err = solve_ivp(
+            method,
+            &mut BlowUp,
+            0.0,
+            Vector1::new(1.0),
+            2.0,
+            &options,
+            Output::Steps,
+            &mut [],
+        )
+        .expect_err("the solution blows up at t = 1");
+        println!("{method:?}: {err} after {:?}", err.partial.stats);
+        assert!(
+            matches!(
+                err.kind,
+                FailureKind::StepSizeTooSmall { .. } | FailureKind::NonFinite
+            ),
+            "{method:?}: {:?}",
+            err.kind
+        );
+        // The numerical solution blows up where its own error puts it: within about
+        // the tolerance of the exact time.
+        assert!((err.t - 1.0).abs() < 1e-4, "{method:?}: t = {}", err.t);
+        // The partial solution runs up to the failure and is accurate there.
+        let (t_last, y_last) = err.partial.last().unwrap();
+        assert_eq!(t_last, err.t);
+        assert_eq!(err.partial.t[0], 0.0);
+        assert!(err.partial.t.len() > 10);
+        for (t, y) in err.partial.t.iter().zip(&err.partial.y) {
+            let exact = 1.0 / (1.0 - t);
+            if *t < 0.999 {
+                assert!(((y[0] - exact) / exact).abs() < 1e-3, "t = {t}: {}", y[0]);
+            }
+        }
+        assert!(y_last[0] > 1e3);
+        assert!(err.to_string().contains("integration failed at t = "));
+    }
+}
+
+#[test]
+fn a_nan_right_hand_side_is_non_finite() {
+    for method in METHODS {
+        let options = Options::with_tol(1e-6, 1e-6);
+        let err = solve_ivp(
+            method,
+            &mut NanAfterOne,
+            0.0,
+            Vector1::new(1.0),
+            2.0,
+            &options,
+            Output::Steps,
+            &mut [],
+        )
+        .expect_err("f is NaN beyond t = 1");
+        println!("{method:?}: {err}");
+        assert_eq!(err.kind, FailureKind::NonFinite, "{method:?}");
+        assert!(err.t <= 1.0 && err.t > 0.5, "{method:?}: t = {}", err.t);
+        let (_, y) = err.partial.last().unwrap();
+        assert!(y[0].is_finite());
+    }
+}
+
+#[test]
+fn a_nan_at_the_start_is_non_finite() {
+    let options = Options::default();
+    for method in METHODS {
+        let err = solve_ivp(
+            method,
+            &mut NanAfterOne,
+            0.0,
+            Vector1::new(-1.0),
+            1.0,
+            &options,
+            Output::Steps,
+            &mut [],
+        )
+        .expect_err("f(t0, y0) is NaN");
+        assert_eq!(err.kind, FailureKind::NonFinite);
+        assert_eq!(err.t, 0.0);
+        assert_eq!(err.partial.t, [0.0]);
+    }
+}
+
+#[test]
+fn max_steps_gives_too_many_steps() {
+    for method in METHODS {
+        let (mut p, spec) = testset::rober();
+        let options = Options {
+            max_steps: 10,
+            ..Options::with_tol(spec.rtol, spec.atol)
+        };
+        let err = solve_ivp(
+            method,
+            &mut p,
+            spec.t0,
+            spec.y0_vector(),
+            spec.t_end,
+            &options,
+            Output::Steps,
+            &mut [],
+        )
+        .expect_err("Robertson needs far more than 10 steps");
+        assert_eq!(err.kind, FailureKind::TooManySteps { max_steps: 10 });
+        assert!(err.partial.stats.steps() <= 10);
+        assert_eq!(err.partial.t.len(), err.partial.stats.accepted_steps + 1);
+        assert!(err.t > 0.0 && err.t < spec.t_end);
+    }
+}
+
+#[test]
+fn invalid_inputs_are_rejected() {
+    let y0 = Vector1::new(1.0);
+    let good = Options::with_tol(1e-6, 1e-6);
+    let cases: Vec<(Options, Vector1<f64>, f64)> = vec![
+        (Options::with_tol(0.0, 1e-6), y0, 1.0),
+        (Options::with_tol(-1e-6, 1e-6), y0, 1.0),
+        (Options::with_tol(f64::NAN, 1e-6), y0, 1.0),
+        (Options::with_tol(1e-6, 0.0), y0, 1.0),
+        (Options::with_tol(1e-6, -1.0), y0, 1.0),
+        (
+            Options {
+                atol: Atol::Vector(vec![1e-6, 1e-6]),
+                ..good.clone()
+            },
+            y0,
+            1.0,
+        ),
+        (
+            Options {
+                max_steps: 0,
+                ..good.clone()
+            },
+            y0,
+            1.0,
+        ),
+        (
+            Options {
+                h0: Some(f64::NAN),
+                ..good.clone()
+            },
+            y0,
+            1.0,
+        ),
+        (
+            Options {
+                h_max: Some(-1.0),
+                ..good.clone()
+            },
+            y0,
+            1.0,
+        ),
+        (good.clone(), Vector1::new(f64::NAN), 1.0),
+        (good.clone(), Vector1::new(f64::INFINITY), 1.0),
+        (good.clone(), y0, 0.0),
+        (good.clone(), y0, f64::NAN),
+    ];
+    for method in METHODS {
+        for (k, (options, y0, t_end)) in cases.iter().enumerate() {
+            let err = solve_ivp(
+                method,
+                &mut BlowUp,
+                0.0,
+                *y0,
+                *t_end,
+                options,
+                Output::Steps,
+                &mut [],
+            )
+            .expect_err("invalid input");
+            assert!(
+                matches!(err.kind, FailureKind::InvalidInput(_)),
+                "{method:?} case {k}: {:?}",
+                err.kind
+            );
+            assert_eq!(err.t, 0.0);
+        }
+    }
+}
+
+#[test]
+fn unsorted_output_times_are_rejected() {
+    let err = solve_ivp(
+        Method::Radau5,
+        &mut BlowUp,
+        0.0,
+        Vector1::new(1.0),
+        0.5,
+        &Options::default(),
+        Output::Times(vec![0.3, 0.1]),
+        &mut [],
+    )
+    .expect_err("unsorted");
+    assert!(matches!(err.kind, FailureKind::InvalidInput(_)));
+}
