@@ -1,0 +1,89 @@
+//! The `jumper eom` command: JSON shape and keys, values against the
+//! reference data of jumper-model.md, and clear errors for bad input.
+
+use std::process::Command;
+
+fn jumper(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_jumper"))
+        .args(args)
+        .output()
+        .expect("the jumper binary runs")
+}
+
+fn numbers(v: &serde_json::Value) -> Vec<f64> {
+    v.as_array()
+        .expect("an array")
+        .iter()
+        .map(|x| x.as_f64().expect("a number"))
+        .collect()
+}
+
+#[test]
+fn json_has_the_documented_keys_and_shapes() {
+    let out = jumper(&["eom", "--q", "0,0.5236,1.3963,1.5708", "--u", "0.1,-0.2,0.3,-0.4", "--json"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("valid JSON");
+    let m = v["mass_matrix"].as_array().expect("mass_matrix");
+    assert_eq!(m.len(), 4);
+    let rows: Vec<Vec<f64>> = m.iter().map(numbers).collect();
+    for r in 0..4 {
+        assert_eq!(rows[r].len(), 4);
+        for c in 0..4 {
+            assert!((rows[r][c] - rows[c][r]).abs() < 1e-12, "M symmetric");
+        }
+    }
+    assert_eq!(numbers(&v["coriolis"]).len(), 4);
+    assert_eq!(numbers(&v["gravity"]).len(), 4);
+    assert_eq!(numbers(&v["com"]).len(), 2);
+    let j = v["com_jacobian"].as_array().expect("com_jacobian");
+    assert_eq!(j.len(), 2);
+    assert!(j.iter().all(|row| numbers(row).len() == 4));
+}
+
+/// jumper-model.md: standing (q = 0) mass-centre height 1.0743 m; at the
+/// default squat pose the static torques -g(q) are about toe 85, ankle 37,
+/// knee 136, hip 103 N m and the mass centre is 0.24 m below standing.
+#[test]
+fn values_match_the_reference_data() {
+    let stand = jumper(&["eom", "--q", "0,0,0,0", "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&stand.stdout).expect("valid JSON");
+    let h_standing = numbers(&v["com"])[1];
+    assert!((h_standing - 1.0743).abs() < 5e-5, "H_standing = {h_standing}");
+
+    let deg = std::f64::consts::PI / 180.0;
+    let q = format!("0,{},{},{}", 30.0 * deg, 80.0 * deg, 90.0 * deg);
+    let squat = jumper(&["eom", "--q", &q, "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&squat.stdout).expect("valid JSON");
+    let static_torques: Vec<f64> = numbers(&v["gravity"]).iter().map(|g| -g).collect();
+    for (got, want) in static_torques.iter().zip([85.0, 37.0, 136.0, 103.0]) {
+        assert!((got - want).abs() < 1.0, "static torques {static_torques:?}");
+    }
+    let drop = h_standing - numbers(&v["com"])[1];
+    assert!((drop - 0.24).abs() < 0.01, "squat depth {drop}");
+    // Zero speeds: no velocity-product terms.
+    assert!(numbers(&v["coriolis"]).iter().all(|c| *c == 0.0));
+}
+
+#[test]
+fn text_output_names_the_terms() {
+    let out = jumper(&["eom", "--q", "0,0.1,0.2,0.3"]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    for word in ["mass matrix", "Coriolis", "gravity", "mass centre", "Jacobian"] {
+        assert!(text.contains(word), "missing {word} in\n{text}");
+    }
+}
+
+#[test]
+fn bad_vectors_are_clear_errors() {
+    let out = jumper(&["eom", "--q", "0,0.1,0.2"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--q needs 4 comma-separated numbers"), "{err}");
+    assert!(err.contains("got 3"), "{err}");
+
+    let out = jumper(&["eom", "--q", "0,0,0,0", "--u", "1,NaN,0,0"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--u: value 2 is not a finite number"), "{err}");
+}
