@@ -334,53 +334,54 @@ where
 /// crossing (the first time at which the sign has changed), within a few ulps of the root.
 fn locate_root(ta: f64, tb: f64, ga: f64, gb: f64, mut g: impl FnMut(f64) -> f64) -> f64 {
     if gb == 0.0 {
-        // The crossing may still be earlier if g touched zero inside; accept the end.
         return tb;
     }
-    // Bracket [a, b] (in the direction of integration) with g(a) on the "before" side.
-    let (mut a, mut fa, mut b, mut fb) = (ta, ga, tb, gb);
-    let mut side = 0i8;
+    let after = gb > 0.0;
+    // (x0, f0): the older bracket end; (x1, f1): the latest iterate.
+    let (mut x0, mut f0, mut x1, mut f1) = (ta, ga, tb, gb);
+    // Safeguard (as in Brent's method): bisect when three iterations have not halved
+    // the bracket, which happens at roots of high multiplicity.
+    let (mut width_ref, mut since) = ((tb - ta).abs(), 0);
     for _ in 0..EVENT_MAX_ITER {
-        let width = (b - a).abs();
-        let tol = EVENT_TOL_ULPS * f64::EPSILON * a.abs().max(b.abs()).max(f64::MIN_POSITIVE);
+        let width = (x1 - x0).abs();
+        let tol = EVENT_TOL_ULPS * f64::EPSILON * x0.abs().max(x1.abs()).max(f64::MIN_POSITIVE);
         if width <= tol {
             break;
         }
-        let mut c = (a * fb - b * fa) / (fb - fa);
-        // Keep the iterate strictly inside; fall back to bisection if it is not.
-        if !(c.is_finite() && (c - a) * (b - c) > 0.0) {
-            c = 0.5 * (a + b);
+        since += 1;
+        let bisect = since > 3 && width > 0.5 * width_ref;
+        if width <= 0.5 * width_ref || bisect {
+            width_ref = width;
+            since = 0;
         }
-        let fc = g(c);
+        let mut c = (x0 * f1 - x1 * f0) / (f1 - f0);
+        // Keep the iterate strictly inside the bracket; bisect if it is not.
+        if bisect || !(c.is_finite() && (c - x0) * (x1 - c) > 0.0) {
+            c = 0.5 * (x0 + x1);
+            if c == x0 || c == x1 {
+                break;
+            }
+        }
+        let mut fc = g(c);
         if fc == 0.0 {
             return c;
         }
         if !fc.is_finite() {
-            // Cannot use a non-finite value: bisect toward the known end.
-            b = c;
-            fb = fb.signum() * f64::MIN_POSITIVE;
-            continue;
+            // Unusable value: treat c as on the latest iterate's side (shrinks the bracket).
+            fc = f1.signum() * f64::MIN_POSITIVE;
         }
-        if (fc > 0.0) == (fb > 0.0) {
-            // c replaces b: the root is in [a, c].
-            let m = 1.0 - fc / fb;
-            b = c;
-            fb = fc;
-            if side == -1 {
-                fa *= if m > 0.0 { m } else { 0.5 };
-            }
-            side = -1;
+        if (fc > 0.0) != (f1 > 0.0) {
+            x0 = x1;
+            f0 = f1;
         } else {
-            let m = 1.0 - fc / fa;
-            a = c;
-            fa = fc;
-            if side == 1 {
-                fb *= if m > 0.0 { m } else { 0.5 };
-            }
-            side = 1;
+            // x0 kept twice in a row: scale its value down (Anderson-Björck).
+            let m = 1.0 - fc / f1;
+            f0 *= if m > 0.0 { m } else { 0.5 };
         }
+        x1 = c;
+        f1 = fc;
     }
-    b
+    if (f1 > 0.0) == after { x1 } else { x0 }
 }
 
 #[cfg(test)]
@@ -398,6 +399,9 @@ mod tests {
         assert!((r - 0.5).abs() < 1e-15, "{r}");
         // A root near a flat stretch (x^9).
         let r = locate_root(-1.0, 2.0, -1.0, 512.0, |t: f64| t.powi(9));
-        assert!(r.abs() < 1e-2, "{r}");
+        assert!(r.abs() < 1e-2 && r >= 0.0, "{r}");
+        // The returned time is on the far side of the crossing.
+        let r = locate_root(0.0, 1.0, -1.0, 1.0, |t| t - 0.3);
+        assert!(r - 0.3 >= 0.0 && r - 0.3 < 1e-15, "{r}");
     }
 }
