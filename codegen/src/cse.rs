@@ -54,10 +54,13 @@ pub fn children(pool: &ExprPool, id: Id) -> Vec<Id> {
 
 /// How many times each interior node is referenced from the roots' sub-DAG
 /// (each root counts as one use). Nodes used more than once become temporaries.
-pub fn count_uses(pool: &ExprPool, roots: &[Id], ctx: Context) -> HashMap<Id, usize> {
+/// A product with a negative numeric coefficient counts as a use of its
+/// positive counterpart (`-k x` and `k x` share one temporary).
+pub fn count_uses(pool: &mut ExprPool, roots: &[Id], ctx: Context) -> HashMap<Id, usize> {
     let mut uses: HashMap<Id, usize> = HashMap::new();
     let mut stack: Vec<Id> = Vec::new();
     for &r in roots {
+        let r = positive_part(pool, r).0;
         *uses.entry(r).or_insert(0) += 1;
         stack.push(r);
     }
@@ -67,11 +70,26 @@ pub fn count_uses(pool: &ExprPool, roots: &[Id], ctx: Context) -> HashMap<Id, us
             continue;
         }
         for c in children(pool, id) {
+            let c = positive_part(pool, c).0;
             *uses.entry(c).or_insert(0) += 1;
             stack.push(c);
         }
     }
     uses
+}
+
+/// Splits a product with a negative numeric coefficient into (its negation,
+/// true); anything else is (itself, false).
+pub fn positive_part(pool: &mut ExprPool, id: Id) -> (Id, bool) {
+    let negative = match pool.node(id) {
+        Node::Mul(fs) => pool.as_const(fs[0]).is_some_and(|c| c < 0.0),
+        _ => false,
+    };
+    if negative {
+        (pool.neg(id), true)
+    } else {
+        (id, false)
+    }
 }
 
 /// One term of an expanded expression: a parameter-only coefficient times a

@@ -12,7 +12,7 @@ use model_dsl::Model;
 use proc_macro2::{Literal, TokenStream};
 use quote::{format_ident, quote};
 
-use crate::cse::{Context, OpCounts, Slots, count_uses};
+use crate::cse::{Context, OpCounts, Slots, count_uses, positive_part};
 use crate::expr::{ExprPool, Id, Node, Stage, Sym};
 use crate::kane::Equations;
 
@@ -116,6 +116,12 @@ impl<'a> FnEmitter<'a> {
         }
         if self.is_hoisted(id) {
             return (self.slot(id), Prec::Atom);
+        }
+        if let (pos, true) = positive_part(self.pool, id) {
+            // -x, sharing x's temporary with the uses of +x.
+            self.ops.add += 1;
+            let inner = paren(self.operand(pos), Prec::Unary);
+            return (quote!(-#inner), Prec::Unary);
         }
         let node = self.pool.node(id).clone();
         let (ts, prec) = match node {
@@ -260,6 +266,10 @@ impl<'a> FnEmitter<'a> {
     fn signed_term(&mut self, id: Id) -> (bool, (TokenStream, Prec)) {
         if self.done.contains_key(&id) || self.is_hoisted(id) {
             return (false, self.operand(id));
+        }
+        if let (pos, true) = positive_part(self.pool, id) {
+            let (neg, t) = self.signed_term(pos);
+            return (!neg, t);
         }
         let shared = self.uses.get(&id).copied().unwrap_or(0) > 1;
         match self.pool.node(id).clone() {
@@ -584,7 +594,7 @@ pub fn generate_source(
             .flat_map(|r| (0..n).map(move |s| (r, s)))
             .map(|rs| &toks[idx[&rs]])
             .collect();
-        quote!(SMatrix::<f64, NQ, NQ>::from_row_slice(&[#(#entries),*]))
+        quote!(MatrixQ::from_row_slice(&[#(#entries),*]))
     };
 
     // eom: M, c, g together.
@@ -603,12 +613,12 @@ pub fn generate_source(
         functions.push(quote! {
             /// Mass matrix M(q), Coriolis/centripetal vector c(q, u) and gravity
             /// vector g(q) of M u' + c + g = B tau.
-            pub fn eom(&self, q: &SVector<f64, NQ>, u: &SVector<f64, NQ>) -> Eom {
+            pub fn eom(&self, q: &VectorQ, u: &VectorQ) -> Eom {
                 #body
                 Eom {
                     mass_matrix: #m,
-                    coriolis: SVector::<f64, NQ>::from([#(#c),*]),
-                    gravity: SVector::<f64, NQ>::from([#(#g),*]),
+                    coriolis: VectorQ::from([#(#c),*]),
+                    gravity: VectorQ::from([#(#g),*]),
                 }
             }
         });
@@ -627,7 +637,7 @@ pub fn generate_source(
         report.functions.push(("mass_matrix".into(), e.ops));
         functions.push(quote! {
             /// The mass matrix M(q) alone.
-            pub fn mass_matrix(&self, q: &SVector<f64, NQ>) -> SMatrix<f64, NQ, NQ> {
+            pub fn mass_matrix(&self, q: &VectorQ) -> MatrixQ {
                 #body
                 #m
             }
@@ -660,9 +670,9 @@ pub fn generate_source(
         let fname = format_ident!("{}", name);
         report.functions.push((name.into(), e.ops));
         let args = if with_u {
-            quote!(q: &SVector<f64, NQ>, u: &SVector<f64, NQ>)
+            quote!(q: &VectorQ, u: &VectorQ)
         } else {
-            quote!(q: &SVector<f64, NQ>)
+            quote!(q: &VectorQ)
         };
         quote! {
             #[doc = #doc]
@@ -714,9 +724,9 @@ pub fn generate_source(
         report.functions.push(("com_jacobian".into(), e.ops));
         functions.push(quote! {
             /// Mass-centre Jacobian d(com)/dq (2 x NQ, row-major: x row then y row).
-            pub fn com_jacobian(&self, q: &SVector<f64, NQ>) -> SMatrix<f64, 2, NQ> {
+            pub fn com_jacobian(&self, q: &VectorQ) -> JacobianQ {
                 #body
-                SMatrix::<f64, 2, NQ>::from_row_slice(&[#(#r),*])
+                JacobianQ::from_row_slice(&[#(#r),*])
             }
         });
     }
@@ -745,17 +755,17 @@ pub fn generate_source(
         functions.push(quote! {
             /// M, c, g and the mass-centre terms in one call (one set of sin/cos):
             /// what a simulation step with ground reaction needs.
-            pub fn state_terms(&self, q: &SVector<f64, NQ>, u: &SVector<f64, NQ>) -> StateTerms {
+            pub fn state_terms(&self, q: &VectorQ, u: &VectorQ) -> StateTerms {
                 #body
                 StateTerms {
                     eom: Eom {
                         mass_matrix: #m,
-                        coriolis: SVector::<f64, NQ>::from([#(#c),*]),
-                        gravity: SVector::<f64, NQ>::from([#(#g),*]),
+                        coriolis: VectorQ::from([#(#c),*]),
+                        gravity: VectorQ::from([#(#g),*]),
                     },
                     com: Vector2::new(#px, #py),
                     com_velocity: Vector2::new(#vx, #vy),
-                    com_jacobian: SMatrix::<f64, 2, NQ>::from_row_slice(&[#(#jac),*]),
+                    com_jacobian: JacobianQ::from_row_slice(&[#(#jac),*]),
                     com_jdot_u: Vector2::new(#ax, #ay),
                 }
             }
@@ -776,7 +786,7 @@ pub fn generate_source(
         report.functions.push(("points".into(), e.ops));
         functions.push(quote! {
             /// Positions of the named points, in `POINTS` order.
-            pub fn points(&self, q: &SVector<f64, NQ>) -> [Vector2<f64>; NP] {
+            pub fn points(&self, q: &VectorQ) -> [Vector2<f64>; NP] {
                 #body
                 [#(#pts),*]
             }
@@ -809,7 +819,7 @@ pub fn generate_source(
         functions.push(quote! {
             /// Each body's mass-centre position and velocity, absolute angle and
             /// angular velocity, in `BODIES` order.
-            pub fn body_states(&self, q: &SVector<f64, NQ>, u: &SVector<f64, NQ>) -> [BodyState; NB] {
+            pub fn body_states(&self, q: &VectorQ, u: &VectorQ) -> [BodyState; NB] {
                 #body
                 [#(#states),*]
             }
@@ -1001,12 +1011,19 @@ pub fn generate_source(
             }
         }
 
+        /// An NQ x NQ matrix (the mass matrix).
+        pub type MatrixQ = SMatrix<f64, NQ, NQ>;
+        /// A vector of generalized coordinates, speeds or forces.
+        pub type VectorQ = SVector<f64, NQ>;
+        /// A 2 x NQ Jacobian of a ground-frame point.
+        pub type JacobianQ = SMatrix<f64, 2, NQ>;
+
         /// M(q) u' + c(q, u) + g(q) = B tau.
         #[derive(Debug, Clone, Copy, PartialEq)]
         pub struct Eom {
-            pub mass_matrix: SMatrix<f64, NQ, NQ>,
-            pub coriolis: SVector<f64, NQ>,
-            pub gravity: SVector<f64, NQ>,
+            pub mass_matrix: MatrixQ,
+            pub coriolis: VectorQ,
+            pub gravity: VectorQ,
         }
 
         /// The equations of motion together with the mass-centre terms.
@@ -1015,7 +1032,7 @@ pub fn generate_source(
             pub eom: Eom,
             pub com: Vector2<f64>,
             pub com_velocity: Vector2<f64>,
-            pub com_jacobian: SMatrix<f64, 2, NQ>,
+            pub com_jacobian: JacobianQ,
             pub com_jdot_u: Vector2<f64>,
         }
 
