@@ -1,0 +1,56 @@
+//! `f64::sin_cos` against the `sin_cos` template pasted into generated code.
+//!
+//! Each iteration evaluates a batch of 1024 varied angles in [-4, 4] (typical
+//! absolute segment angles); criterion's per-iteration time / 1024 is the time
+//! per call. Run with `cargo bench -p codegen --bench sin_cos`.
+
+use std::hint::black_box;
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+
+include!("../templates/sin_cos.rs");
+
+const BATCH: usize = 1024;
+
+fn angles() -> Vec<f64> {
+    // deterministic LCG, uniform in [-4, 4)
+    let mut state: u64 = 0x2545_F491_4F6C_DD1D;
+    (0..BATCH)
+        .map(|_| {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            ((state >> 11) as f64 / (1u64 << 53) as f64) * 8.0 - 4.0
+        })
+        .collect()
+}
+
+fn bench(c: &mut Criterion) {
+    let xs = angles();
+    let mut group = c.benchmark_group("sin_cos");
+    group.throughput(Throughput::Elements(BATCH as u64));
+    group.bench_function("std", |b| {
+        b.iter(|| {
+            let mut acc = 0.0;
+            for &x in black_box(&xs) {
+                let (s, c) = black_box(x).sin_cos();
+                acc += s + c;
+            }
+            acc
+        })
+    });
+    group.bench_function("template", |b| {
+        b.iter(|| {
+            let mut acc = 0.0;
+            for &x in black_box(&xs) {
+                let (s, c) = sin_cos(black_box(x));
+                acc += s + c;
+            }
+            acc
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
