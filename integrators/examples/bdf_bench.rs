@@ -1,0 +1,167 @@
+//! BDF benchmark: `cargo run --release -p integrators --example bdf_bench`.
+//!
+//! Solves each ODE of the IVP test set at rtol = 1e-6 (the test set's suggested
+//! atol) with [`integrators::Bdf`] driven step by step, and prints the median
+//! wall time over many repetitions, the work counters and the digits at t_end
+//! next to diffsol 0.19 BDF's numbers measured on this machine
+//! (`shared/reference/integrators.md`).
+
+use std::time::Instant;
+
+use integrators::bdf::BdfConfig;
+use integrators::{Bdf, Options, Stats, Stepper};
+use nalgebra::{Const, SVector};
+
+#[path = "../tests/bdf_common/mod.rs"]
+mod problems;
+use problems::*;
+
+fn solve<const N: usize, P: integrators::OdeProblem<Const<N>>>(
+    problem: &mut P,
+    spec: &Spec<N>,
+    rtol: f64,
+    config: &BdfConfig,
+) -> (SVector<f64, N>, Stats) {
+    let scale = std::env::var("BDF_TOLSCALE")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1.0);
+    let options = Options::with_tol(rtol * scale, spec.atol * scale);
+    let mut bdf = Bdf::with_config(
+        problem,
+        spec.t0,
+        SVector::from(spec.y0),
+        spec.t_end,
+        &options,
+        config.clone(),
+    )
+    .expect("valid problem");
+    while bdf.t() != spec.t_end {
+        bdf.step(problem).expect("solve succeeds");
+    }
+    if std::env::var("BDF_VERBOSE").is_ok() {
+        eprintln!(
+            "{} rtol {rtol:e}: rejections (newton, error) = {:?}",
+            spec.id,
+            bdf.rejections()
+        );
+    }
+    (*bdf.y(), *bdf.stats())
+}
+
+fn bench<const N: usize, P: integrators::OdeProblem<Const<N>> + Clone>(
+    problem: P,
+    spec: &Spec<N>,
+    diffsol: &str,
+    config: &BdfConfig,
+) {
+    let rtol = std::env::var("BDF_RTOL")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1e-6);
+    let (y, stats) = solve(&mut problem.clone(), spec, rtol, config);
+    let digits = spec.digits(y.as_slice(), rtol);
+    // Repeat for about 0.3 s, at least 11 times.
+    let start = Instant::now();
+    let mut one = problem.clone();
+    solve(&mut one, spec, rtol, config);
+    let once = start.elapsed().as_secs_f64();
+    let budget = std::env::var("BDF_BUDGET")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0.3);
+    let reps = ((budget / once) as usize).clamp(11, 20_000);
+    let mut times = Vec::with_capacity(reps);
+    for _ in 0..reps {
+        let mut p = problem.clone();
+        let t0 = Instant::now();
+        let out = solve(&mut p, spec, rtol, config);
+        times.push(t0.elapsed().as_secs_f64());
+        std::hint::black_box(out);
+    }
+    times.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    let median = times[reps / 2];
+    println!(
+        "| {:<9} | {:>8.1} us | {:>5} | {:>3} | {:>6} | {:>4} | {:>4} | {:>6} | {:>5.2} | {} |",
+        spec.id,
+        median * 1e6,
+        stats.accepted_steps,
+        stats.rejected_steps,
+        stats.rhs_evals,
+        stats.jacobian_evals,
+        stats.lu_decompositions,
+        stats.newton_iterations,
+        digits,
+        diffsol,
+    );
+}
+
+fn main() {
+    // Tuning knobs for experiments: BDF_NEWTON_TOL, BDF_MAXITER, BDF_THRESH.
+    let mut config = BdfConfig::default();
+    let env = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<f64>().ok());
+    if let Some(v) = env("BDF_NEWTON_TOL") {
+        config.newton_tol_coef = v;
+    }
+    if let Some(v) = env("BDF_MAXITER") {
+        config.newton_max_iter = v as usize;
+    }
+    if let Some(v) = env("BDF_THRESH") {
+        config.step_change_threshold = v;
+    }
+    if let Some(v) = env("BDF_MAXFAC") {
+        config.max_factor = v;
+    }
+    if let Some(v) = env("BDF_MINFAC") {
+        config.min_factor = v;
+    }
+    if let Some(v) = env("BDF_BIAS") {
+        config.error_bias = [v, v, v * 10.0 / 6.0];
+    }
+    if let Some(v) = env("BDF_ORDER1") {
+        config.error_failures_before_order_one = v as usize;
+    }
+    if env("BDF_PLAIN").is_some() {
+        config.kappa = [0.0; 6];
+    }
+    if let Some(v) = env("BDF_FAILFAC") {
+        config.newton_fail_factor = v;
+    }
+    let only = std::env::var("BDF_ONLY").ok();
+    let run = |id: &str| only.as_deref().is_none_or(|o| o == id);
+    println!(
+        "| problem | median | steps | rej | f evals | jac | LU | newton | digits | diffsol 0.19 BDF |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    if run("rober") {
+        bench(Robertson, &rober(), "198 us, 686 steps, mescd 6.6", &config);
+    }
+    if run("rober1e5") {
+        bench(Robertson, &rober1e5(), "-", &config);
+    }
+    if run("vdpolm") {
+        bench(
+            VanDerPol { mu: 1000.0 },
+            &vdpolm(),
+            "262 us, 875 steps, scd 5.0",
+            &config,
+        );
+    }
+    if run("vdpol") {
+        bench(
+            VanDerPolEps { eps: 1e-6 },
+            &vdpol(),
+            "354 us, scd 5.0",
+            &config,
+        );
+    }
+    if run("hires") {
+        bench(Hires, &hires(), "232 us, 371 steps, scd 5.1", &config);
+    }
+    if run("orego") {
+        bench(Oregonator, &orego(), "533 us, scd 4.6", &config);
+    }
+    if run("e5") {
+        bench(E5, &e5(), "-", &config);
+    }
+}
