@@ -79,7 +79,7 @@ def write_toml(settings, path):
 
 
 def simulate(settings, eom, com_f, rtol, atol, dt_out=1e-3):
-    """Integrate the case; return (solution, wall time, summary dict)."""
+    """Integrate the case; return (solution, (wall, CPU) time, summary dict)."""
     c, pas = settings["controls"], settings["passive"]
     tf = c["duration"]
     spline = CubicSpline(np.linspace(0.0, tf, 10), np.column_stack([c[n] for n in JOINTS]),
@@ -98,9 +98,9 @@ def simulate(settings, eom, com_f, rtol, atol, dt_out=1e-3):
     x0 = np.concatenate((np.radians([0.0, pose["ankle"], pose["knee"], pose["hip"]]),
                          np.zeros(4)))
     t_out = np.linspace(0.0, tf, int(round(tf / dt_out)) + 1)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     sol = solve_ivp(rhs, (0.0, tf), x0, method="Radau", rtol=rtol, atol=atol, t_eval=t_out)
-    wall = time.perf_counter() - t0
+    wall = (time.perf_counter() - t0, time.process_time() - c0)
 
     def ground_force_and_height(t, x):
         q, u = x[:4], x[4:]
@@ -157,15 +157,18 @@ def main():
     print(f"solve_ivp(method='Radau', rtol={args.rtol:g}, atol={args.atol:g}), "
           f"finite-difference Jacobian, t_eval every 1 ms")
 
-    walls = []
+    walls, cpus = [], []
     for _ in range(args.runs):
-        sol, wall, summary = simulate(settings, eom, com_f, args.rtol, args.atol)
+        sol, (wall, cpu), summary = simulate(settings, eom, com_f, args.rtol, args.atol)
         walls.append(wall)
+        cpus.append(cpu)
     print(f"wall time per simulation: median {statistics.median(walls) * 1e3:.1f} ms of "
-          f"{args.runs} [{', '.join(f'{w * 1e3:.1f}' for w in walls)}] ms")
+          f"{args.runs} [{', '.join(f'{w * 1e3:.1f}' for w in walls)}] ms; "
+          f"CPU time median {statistics.median(cpus) * 1e3:.1f} ms")
     stats = {"status": sol.status, "message": sol.message, "nfev": sol.nfev,
              "njev": sol.njev, "nlu": sol.nlu, "rtol": args.rtol, "atol": args.atol,
-             "median_wall_s": statistics.median(walls)}
+             "median_wall_s": statistics.median(walls),
+             "median_cpu_s": statistics.median(cpus)}
     print("result:", json.dumps({**summary, "integrator": stats}, indent=1))
 
 

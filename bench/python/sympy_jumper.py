@@ -158,14 +158,17 @@ def dump_json(values):
 
 
 def time_call(fn, args, repeat=7, number=2000):
-    """Median time per call (s) over `repeat` batches of `number` calls."""
-    times = []
+    """Median time per call (s) over `repeat` batches of `number` calls:
+    (wall clock, process CPU time; the latter excludes time other processes
+    on the shared cores hold the CPU)."""
+    wall, cpu = [], []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for _ in range(number):
             fn(*args)
-        times.append((time.perf_counter() - t0) / number)
-    return statistics.median(times)
+        wall.append((time.perf_counter() - t0) / number)
+        cpu.append((time.process_time() - c0) / number)
+    return statistics.median(wall), statistics.median(cpu)
 
 
 C_HARNESS = r"""
@@ -179,16 +182,18 @@ int main(void) {
     double M[16], f[4], sink = 0, best = 1e30;
     const int n = 200000;
     for (int r = 0; r < 9; r++) {
-        struct timespec t0, t1;
+        struct timespec t0, t1, c0, c1;
         clock_gettime(CLOCK_MONOTONIC, &t0);
+        clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c0);
         for (int i = 0; i < n; i++) {
             q[1] += 1e-9; /* the inputs change, so no call can be hoisted */
             eom(q, u, p, T, M, f);
             sink += M[0] + f[3];
         }
+        clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c1);
         clock_gettime(CLOCK_MONOTONIC, &t1);
-        double ns = ((t1.tv_sec - t0.tv_sec) * 1e9 + (t1.tv_nsec - t0.tv_nsec)) / n;
-        printf("%.2f\n", ns);
+        printf("%.2f %.2f\n", ((t1.tv_sec - t0.tv_sec) * 1e9 + (t1.tv_nsec - t0.tv_nsec)) / n,
+               ((c1.tv_sec - c0.tv_sec) * 1e9 + (c1.tv_nsec - c0.tv_nsec)) / n);
     }
     fprintf(stderr, "%g\n", sink);
     return 0;
@@ -227,9 +232,11 @@ def c_benchmark(model, M, f, label):
     subprocess.run(["gcc", "-O2", "-o", exe, os.path.join(d, "main.c"),
                     os.path.join(d, "eom.c"), "-lm"], check=True)
     out = subprocess.run([exe], check=True, capture_output=True, text=True).stdout
-    ns = statistics.median(float(x) for x in out.split())
-    print(f"C ({label}, gcc -O2): M + forcing {ns:.1f} ns/call (median of 9 x 200000)"
-          f"  [source: {d}/eom.c]")
+    wall, cpu = zip(*(map(float, line.split()) for line in out.split("\n") if line))
+    ns = statistics.median(wall)
+    print(f"C ({label}, gcc -O2): M + forcing {ns:.1f} ns/call wall, "
+          f"{statistics.median(cpu):.1f} ns/call thread CPU time (medians of 9 x 200000; "
+          f"min wall {min(wall):.1f})  [source: {d}/eom.c]")
     return ns
 
 
@@ -307,15 +314,15 @@ def main():
     p = list(PARAMS.values())
     qv, uv = states[1]
     T = [0.0] * 4
-    t_np = time_call(eom, (qv, uv, p, T))
+    t_np, c_np = time_call(eom, (qv, uv, p, T))
     eom_math = sm.lambdify((model["q"], model["u"], model["p"], model["T"]),
                            list(M) + list(f), modules="math", cse=True)
-    t_math = time_call(eom_math, (qv, uv, p, T))
+    t_math, c_math = time_call(eom_math, (qv, uv, p, T))
     assert np.allclose(eom_math(qv, uv, p, T)[:16], np.ravel(eom(qv, uv, p, T)[0]))
     print(f"(d) lambdify(cse=True), numpy, M and forcing as Matrix -> ndarray: "
-          f"{t_np * 1e6:.2f} us/call (median)")
+          f"{t_np * 1e6:.2f} us/call wall, {c_np * 1e6:.2f} us CPU (medians)")
     print(f"    lambdify(cse=True), math, M and forcing as one flat list:    "
-          f"{t_math * 1e6:.2f} us/call (median)")
+          f"{t_math * 1e6:.2f} us/call wall, {c_math * 1e6:.2f} us CPU (medians)")
     results.update(lambdify_numpy_us=t_np * 1e6, lambdify_math_us=t_math * 1e6)
     if not args.no_c:
         results["c_cse_ns"] = c_benchmark(model, M, f, "cse only")
