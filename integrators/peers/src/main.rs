@@ -129,6 +129,14 @@ fn cells_for(problem: ProblemId, solvers: &[SolverId], rtols: &[f64]) -> Vec<Cel
     v
 }
 
+/// The 1, 5 and 15 minute load averages (Linux), to judge how busy the machine was.
+fn load_average() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .ok()
+        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
+        .unwrap_or_else(|| "unknown".to_string())
+}
+
 fn main() {
     let args = match parse_args() {
         Ok(a) => a,
@@ -151,6 +159,7 @@ fn main() {
         if cfg!(feature = "peers") { "on" } else { "off" },
     ));
     md.push_str("Median wall time of a whole solve (problem set-up to end state), interleaved in one run; analytic Jacobians everywhere.\n\n");
+    md.push_str(&format!("Load average at start: {}.\n\n", load_average()));
     print!("{md}");
 
     if args.main {
@@ -196,6 +205,10 @@ fn main() {
             md.push('\n');
         }
     }
+
+    let tail = format!("Load average at end: {}.\n", load_average());
+    println!("{tail}");
+    md.push_str(&tail);
 
     if let Some(path) = &args.out {
         if let Err(e) = std::fs::write(path, &md) {

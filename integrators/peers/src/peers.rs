@@ -171,13 +171,24 @@ fn de_result<const N: usize>(
 }
 
 /// differential-equations 0.7 Radau5, default settings (automatic h0).
+///
+/// The tolerances are passed as per-component arrays: its `initialize` applies
+/// RADAU5's transformation rtol' = 0.1 rtol^(2/3) once per component, and a
+/// scalar tolerance indexes to the same value, so a scalar rtol would be
+/// transformed n times (towards 1e-3 whatever was asked: on HIRES, n = 8, the
+/// digits stay at ~4.3 from rtol = 1e-3 to 1e-10). `DE_SCALAR_TOL=1` in the
+/// environment passes scalars instead, to show that.
 pub fn de_radau5<const N: usize, M: Model<N>>(case: &Case<N, M>) -> Result<RunOut, String> {
     use differential_equations::prelude::{IVP, ImplicitRungeKutta};
     let ode = DeOde::<M, N>(case.model);
-    let method = ImplicitRungeKutta::radau5()
-        .rtol(case.rtol)
-        .atol(case.atol)
-        .max_steps(MAX_STEPS);
+    let scalar = std::env::var_os("DE_SCALAR_TOL").is_some();
+    let method = ImplicitRungeKutta::radau5();
+    let method = if scalar {
+        method.rtol(case.rtol).atol(case.atol)
+    } else {
+        method.rtol([case.rtol; N]).atol([case.atol; N])
+    };
+    let method = method.max_steps(MAX_STEPS);
     de_result(
         IVP::ode(&ode, case.t0, case.t_end, case.y0)
             .method(method)
