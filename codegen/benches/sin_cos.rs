@@ -1,8 +1,10 @@
 //! `f64::sin_cos` against the `sin_cos` template pasted into generated code.
 //!
-//! Each iteration evaluates a batch of 1024 varied angles in [-4, 4] (typical
-//! absolute segment angles); criterion's per-iteration time / 1024 is the time
-//! per call. Run with `cargo bench -p codegen --bench sin_cos`.
+//! `sin_cos/*`: each iteration evaluates a batch of 1024 varied, independent angles
+//! in [-4, 4] (typical absolute segment angles); criterion's per-iteration time /
+//! 1024 is the time per call (throughput). `sin_cos_chained/*`: 1024 calls where
+//! each angle is `3.5 sin + cos` of the previous one (stays within about [-3.7, 3.7]),
+//! so the time per call is the latency plus a multiply-add. Run with `cargo bench -p codegen --bench sin_cos`.
 
 use std::hint::black_box;
 
@@ -47,6 +49,32 @@ fn bench(c: &mut Criterion) {
                 acc += s + c;
             }
             acc
+        })
+    });
+    group.finish();
+
+    // Latency: each angle depends on the previous results, as when a few angles
+    // feed the rest of an equation-of-motion evaluation.
+    let mut group = c.benchmark_group("sin_cos_chained");
+    group.throughput(Throughput::Elements(BATCH as u64));
+    group.bench_function("std", |b| {
+        b.iter(|| {
+            let mut x = black_box(0.3f64);
+            for _ in 0..BATCH {
+                let (s, c) = x.sin_cos();
+                x = 3.5 * s + c;
+            }
+            x
+        })
+    });
+    group.bench_function("template", |b| {
+        b.iter(|| {
+            let mut x = black_box(0.3f64);
+            for _ in 0..BATCH {
+                let (s, c) = sin_cos(x);
+                x = 3.5 * s + c;
+            }
+            x
         })
     });
     group.finish();
