@@ -1,0 +1,610 @@
+//! The simulator's state, its actions, and the four-panel layout.
+//!
+//! [`JumperApp::ui`] draws everything into one [`egui::Ui`], so the same code
+//! runs in the window (eframe) and in headless tests (egui_kittest).
+
+use std::path::{Path, PathBuf};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use eframe::egui::{self, Color32, Key, KeyboardShortcut, Modifiers, Rect, RichText, UiBuilder};
+
+use super::sim_bridge::{self, Run};
+use super::undo::History;
+use crate::eom::Model;
+use crate::settings::Settings;
+
+/// The file name the Save/Load field starts with.
+pub const DEFAULT_FILE: &str = "jumper-settings.toml";
+
+/// Simulation or Optimization (the lab's mode selector).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    Simulation,
+    Optimization,
+}
+
+/// Live progress of an optimization, as the optimizer will report it; the
+/// panel draws whatever is here (nothing runs yet).
+#[derive(Debug, Clone, Default)]
+pub struct OptimizationProgress {
+    pub running: bool,
+    pub iteration: usize,
+    pub best_height: Option<f64>,
+    pub message: String,
+}
+
+/// Kind of a message in the window's message area.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Level {
+    Info,
+    Error,
+}
+
+/// A message shown in the window.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Message {
+    pub level: Level,
+    pub text: String,
+}
+
+/// Animation playback state.
+#[derive(Debug, Clone)]
+pub struct Animation {
+    /// Time shown (s): the figure, the plots' cursor.
+    pub time: f64,
+    pub playing: bool,
+    /// Playback speed: 1 = real time.
+    pub speed: f64,
+}
+
+/// Buttons and other discrete actions, run after the frame's widgets.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Action {
+    Initialize,
+    Simulate,
+    Animate,
+    Save,
+    Load,
+    Quit,
+    Undo,
+    Redo,
+    ResetCurve(usize),
+    PinRun,
+    UnpinRun,
+    ExportReport,
+    ExportWindow,
+}
+
+/// The quit flow: closing with unsaved changes asks first.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum QuitState {
+    #[default]
+    Running,
+    /// The "unsaved changes" question is showing.
+    Confirming,
+    /// The window should close now.
+    Quit,
+}
+
+/// The interactive simulator.
+pub struct JumperApp {
+    pub model: Model,
+    pub settings: Settings,
+    /// The settings as last saved or loaded (or as started): the unsaved-changes reference.
+    pub baseline: Settings,
+    /// The Save/Load file field.
+    pub file_field: String,
+    /// The file the settings were last saved to or loaded from.
+    pub current_file: Option<PathBuf>,
+    /// The report-image field.
+    pub export_field: String,
+    pub mode: Mode,
+    pub optimization: OptimizationProgress,
+    pub run: Option<Run>,
+    /// The run before the last edit (drawn faintly).
+    pub previous: Option<Run>,
+    /// A run pinned for comparison (drawn faintly instead of the previous one).
+    pub pinned: Option<Run>,
+    /// Why the last simulation failed, if it did.
+    pub sim_error: Option<String>,
+    pub messages: Vec<Message>,
+    pub history: History<Settings>,
+    pub anim: Animation,
+    pub quit: QuitState,
+    /// Editing state of the torque curves.
+    pub editor: super::torque_editor::EditorState,
+    /// Node edit -> plot data rebuilt, last measured.
+    pub last_update: Option<Duration>,
+    /// A window image asked for, taken by the eframe wrapper.
+    window_export: Option<PathBuf>,
+    pending: Vec<Action>,
+    gesture_open: bool,
+    screenshot_rx: Option<mpsc::Receiver<Result<PathBuf, String>>>,
+}
+
+impl Default for JumperApp {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl JumperApp {
+    /// The default pose, statically initialized and simulated.
+    pub fn new() -> Self {
+        let model = Model::default();
+        let settings = Settings::default();
+        let mut app = Self::with_settings(model, settings);
+        app.perform(Action::Initialize);
+        app.history = History::default();
+        app.previous = None;
+        app.baseline = app.settings.clone();
+        app.messages.clear();
+        app.info("Default squat, static torques: drag the red nodes to make it jump.");
+        app
+    }
+
+    /// The app with these settings, simulated (no Initialize).
+    pub fn with_settings(model: Model, settings: Settings) -> Self {
+        let mut app = Self {
+            model,
+            baseline: settings.clone(),
+            settings,
+            file_field: DEFAULT_FILE.to_string(),
+            current_file: None,
+            export_field: "jump-report.png".to_string(),
+            mode: Mode::Simulation,
+            optimization: OptimizationProgress::default(),
+            run: None,
+            previous: None,
+            pinned: None,
+            sim_error: None,
+            messages: Vec::new(),
+            history: History::default(),
+            anim: Animation {
+                time: 0.0,
+                playing: false,
+                speed: 1.0,
+            },
+            quit: QuitState::Running,
+            editor: Default::default(),
+            last_update: None,
+            window_export: None,
+            pending: Vec::new(),
+            gesture_open: false,
+            screenshot_rx: None,
+        };
+        app.resimulate();
+        app
+    }
+
+    /// Starts from a settings file; a file that fails to load leaves the
+    /// default settings and says why.
+    pub fn from_file(path: &Path) -> Self {
+        let mut app = Self::new();
+        app.file_field = path.display().to_string();
+        app.perform(Action::Load);
+        app.history = History::default();
+        app
+    }
+
+    /// True when the settings differ from the last saved or loaded ones.
+    pub fn is_dirty(&self) -> bool {
+        self.settings != self.baseline
+    }
+
+    /// The window title: file name and unsaved marker.
+    pub fn title(&self) -> String {
+        let name = self
+            .current_file
+            .as_ref()
+            .and_then(|p| p.file_name())
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "untitled".to_string());
+        format!("Jumper: {name}{}", if self.is_dirty() { " *" } else { "" })
+    }
+
+    pub fn info(&mut self, text: impl Into<String>) {
+        self.push(Level::Info, text.into());
+    }
+
+    pub fn error(&mut self, text: impl Into<String>) {
+        self.push(Level::Error, text.into());
+    }
+
+    fn push(&mut self, level: Level, text: String) {
+        self.messages.push(Message { level, text });
+        if self.messages.len() > 50 {
+            self.messages.remove(0);
+        }
+    }
+
+    /// The last message, if any.
+    pub fn last_message(&self) -> Option<&Message> {
+        self.messages.last()
+    }
+
+    /// Queues an action for the end of the frame (buttons).
+    pub fn queue(&mut self, action: Action) {
+        self.pending.push(action);
+    }
+
+    /// Re-simulates the current settings; a failure is kept as a message,
+    /// never a panic.
+    pub fn resimulate(&mut self) {
+        let start = Instant::now();
+        match sim_bridge::simulate(&self.model, &self.settings) {
+            Ok(run) => {
+                self.sim_error = None;
+                let tf = run.duration();
+                if self.anim.time > tf {
+                    self.anim.time = tf;
+                }
+                self.run = Some(run);
+            }
+            Err(e) => {
+                if self.sim_error.as_deref() != Some(e.as_str()) {
+                    self.error(e.clone());
+                }
+                self.sim_error = Some(e);
+                if self.run.is_some() {
+                    self.previous = self.run.take();
+                }
+            }
+        }
+        self.last_update = Some(start.elapsed());
+    }
+
+    /// Records the state before an edit (undo, the faint previous run).
+    fn record(&mut self, before: &Settings) {
+        self.history.record(before);
+        if let Some(run) = &self.run {
+            self.previous = Some(run.clone());
+        }
+    }
+
+    /// Replaces the settings as one undoable edit and re-simulates.
+    pub fn apply_edit(&mut self, settings: Settings) {
+        if settings == self.settings {
+            return;
+        }
+        let before = std::mem::replace(&mut self.settings, settings);
+        self.record(&before);
+        self.resimulate();
+    }
+
+    /// Runs an action now.
+    pub fn perform(&mut self, action: Action) {
+        match action {
+            Action::Initialize => match sim_bridge::initialize(&self.model, &self.settings) {
+                Ok(s) => {
+                    self.apply_edit(s);
+                    self.info("Initialized: static torques hold the pose still.");
+                }
+                Err(e) => self.error(e),
+            },
+            Action::Simulate => {
+                self.resimulate();
+                if let Some(run) = &self.run {
+                    let text = format!(
+                        "Simulated {:.2} s in {:.2} ms: jump height {:.3} m.",
+                        run.duration(),
+                        run.elapsed.as_secs_f64() * 1e3,
+                        run.summary.max_jump_height
+                    );
+                    self.info(text);
+                }
+            }
+            Action::Animate => {
+                self.anim.time = 0.0;
+                self.anim.playing = self.run.is_some();
+            }
+            Action::Save => self.save(),
+            Action::Load => self.load(),
+            Action::Quit => {
+                self.quit = if self.is_dirty() {
+                    QuitState::Confirming
+                } else {
+                    QuitState::Quit
+                };
+            }
+            Action::Undo => {
+                if let Some(s) = self.history.undo(&self.settings) {
+                    self.settings = s;
+                    self.resimulate();
+                }
+            }
+            Action::Redo => {
+                if let Some(s) = self.history.redo(&self.settings) {
+                    self.settings = s;
+                    self.resimulate();
+                }
+            }
+            Action::ResetCurve(j) => self.reset_curve(j),
+            Action::PinRun => {
+                if let Some(run) = &self.run {
+                    self.pinned = Some(run.clone());
+                    self.info("Run pinned: drawn faintly for comparison.");
+                }
+            }
+            Action::UnpinRun => self.pinned = None,
+            Action::ExportReport => self.export_report(),
+            Action::ExportWindow => self.export_window_requested(),
+        }
+    }
+
+    fn reset_curve(&mut self, j: usize) {
+        if j >= 4 {
+            return;
+        }
+        match sim_bridge::initialize(&self.model, &self.settings) {
+            Ok(s) => {
+                let mut next = self.settings.clone();
+                *next.controls.curves_mut()[j] = *s.controls.curves()[j];
+                self.apply_edit(next);
+            }
+            Err(e) => self.error(e),
+        }
+    }
+
+    fn file_path(&self) -> Option<PathBuf> {
+        let f = self.file_field.trim();
+        (!f.is_empty()).then(|| PathBuf::from(f))
+    }
+
+    /// Saves to the file field's path (atomically).
+    pub fn save(&mut self) {
+        let Some(path) = self.file_path() else {
+            self.error("Save: type a file name into the Settings file field first.");
+            return;
+        };
+        match self.settings.save(&path) {
+            Ok(()) => {
+                self.baseline = self.settings.clone();
+                self.info(format!("Saved {}", path.display()));
+                self.current_file = Some(path);
+            }
+            Err(e) => self.error(format!("Save failed: {e}")),
+        }
+    }
+
+    /// Loads the file field's path; a failure leaves the current work untouched.
+    pub fn load(&mut self) {
+        let Some(path) = self.file_path() else {
+            self.error("Load: type a file name into the Settings file field first.");
+            return;
+        };
+        match Settings::load(&path) {
+            Ok(s) => {
+                self.apply_edit(s);
+                self.baseline = self.settings.clone();
+                self.info(format!("Loaded {}", path.display()));
+                self.current_file = Some(path);
+            }
+            Err(e) => self.error(format!("Load failed (current work kept): {e}")),
+        }
+    }
+
+    /// The whole simulator, into `ui` (about 1280 x 800 points is the design size).
+    pub fn ui(&mut self, ui: &mut egui::Ui) {
+        let before = self.settings.clone();
+        self.shortcuts(ui);
+        self.poll_screenshot();
+        self.advance_animation(ui);
+
+        let full = ui.available_rect_before_wrap();
+        let gap = 6.0;
+        let bar_h = 26.0;
+        let bar = Rect::from_min_size(full.min, egui::vec2(full.width(), bar_h));
+        ui.scope_builder(UiBuilder::new().max_rect(bar), |ui| self.top_bar(ui));
+
+        let body = Rect::from_min_max(egui::pos2(full.min.x, bar.max.y + gap), full.max);
+        let left_w = (body.width() * 0.44)
+            .max(360.0)
+            .min(body.width() - 300.0)
+            .max(200.0);
+        let left = Rect::from_min_size(body.min, egui::vec2(left_w, body.height()));
+        let right = Rect::from_min_max(egui::pos2(left.max.x + gap, body.min.y), body.max);
+        let control_h = 262.0_f32.min(left.height() * 0.45);
+        let (control, torque) = split_v(left, control_h, gap);
+        let anim_h = (right.height() * 0.44)
+            .max(220.0)
+            .min(right.height() - 150.0)
+            .max(100.0);
+        let (animation, plots) = split_v(right, anim_h, gap);
+
+        panel(ui, control, "Control panel", |ui| self.control_panel(ui));
+        panel(ui, torque, "Muscle torques (N m) vs time (s)", |ui| {
+            self.torque_editor(ui)
+        });
+        panel(ui, animation, "Animation and report", |ui| {
+            self.animation_panel(ui)
+        });
+        panel(ui, plots, "Results", |ui| self.plots_panel(ui));
+
+        if self.quit == QuitState::Confirming {
+            self.quit_dialog(ui);
+        }
+
+        // Widget edits this frame: one undo step per gesture, then re-simulate.
+        if self.settings != before {
+            if !self.gesture_open {
+                self.record(&before);
+                self.gesture_open = true;
+            }
+            self.resimulate();
+        }
+        for action in std::mem::take(&mut self.pending) {
+            self.perform(action);
+        }
+        if !ui.input(|i| i.pointer.any_down()) {
+            self.gesture_open = false;
+        }
+    }
+
+    fn shortcuts(&mut self, ui: &mut egui::Ui) {
+        let undo = KeyboardShortcut::new(Modifiers::COMMAND, Key::Z);
+        let redo = KeyboardShortcut::new(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z);
+        let redo_y = KeyboardShortcut::new(Modifiers::COMMAND, Key::Y);
+        let save = KeyboardShortcut::new(Modifiers::COMMAND, Key::S);
+        ui.input_mut(|i| {
+            // Redo first: it is the more specific combination.
+            if i.consume_shortcut(&redo) || i.consume_shortcut(&redo_y) {
+                self.pending.push(Action::Redo);
+            } else if i.consume_shortcut(&undo) {
+                self.pending.push(Action::Undo);
+            }
+            if i.consume_shortcut(&save) {
+                self.pending.push(Action::Save);
+            }
+        });
+    }
+
+    fn advance_animation(&mut self, ui: &egui::Ui) {
+        if !self.anim.playing {
+            return;
+        }
+        let Some(run) = &self.run else {
+            self.anim.playing = false;
+            return;
+        };
+        let dt = f64::from(ui.input(|i| i.stable_dt)).min(0.1);
+        self.anim.time += dt * self.anim.speed;
+        if self.anim.time >= run.duration() {
+            self.anim.time = run.duration();
+            self.anim.playing = false;
+        }
+        ui.ctx().request_repaint();
+    }
+
+    fn top_bar(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal_centered(|ui| {
+            ui.label(RichText::new(self.title()).strong().size(15.0));
+            if self.is_dirty() {
+                ui.label(RichText::new("* unsaved changes").color(Color32::from_rgb(230, 150, 40)));
+            } else {
+                ui.label(RichText::new("saved").weak());
+            }
+            ui.separator();
+            if ui
+                .add_enabled(self.history.can_undo(), egui::Button::new("Undo"))
+                .on_hover_text("Undo the last edit (Ctrl+Z)")
+                .clicked()
+            {
+                self.queue(Action::Undo);
+            }
+            if ui
+                .add_enabled(self.history.can_redo(), egui::Button::new("Redo"))
+                .on_hover_text("Redo (Ctrl+Shift+Z)")
+                .clicked()
+            {
+                self.queue(Action::Redo);
+            }
+            ui.separator();
+            if self.pinned.is_some() {
+                if ui.button("Unpin run").clicked() {
+                    self.queue(Action::UnpinRun);
+                }
+            } else if ui
+                .add_enabled(self.run.is_some(), egui::Button::new("Pin run"))
+                .on_hover_text("Keep this run drawn faintly for comparison")
+                .clicked()
+            {
+                self.queue(Action::PinRun);
+            }
+            ui.separator();
+            if let Some(m) = self.messages.last() {
+                let color = match m.level {
+                    Level::Info => ui.visuals().weak_text_color(),
+                    Level::Error => Color32::from_rgb(220, 70, 60),
+                };
+                ui.add(egui::Label::new(RichText::new(&m.text).color(color)).truncate());
+            }
+        });
+    }
+
+    fn quit_dialog(&mut self, ui: &mut egui::Ui) {
+        egui::Modal::new(egui::Id::unique("quit-confirm")).show(ui.ctx(), |ui| {
+            ui.set_width(360.0);
+            ui.heading("Unsaved changes");
+            ui.label("The settings have changed since they were last saved. Quit anyway?");
+            ui.add_space(8.0);
+            ui.horizontal(|ui| {
+                if ui.button("Save and quit").clicked() {
+                    self.save();
+                    if !self.is_dirty() {
+                        self.quit = QuitState::Quit;
+                    }
+                }
+                if ui.button("Quit without saving").clicked() {
+                    self.quit = QuitState::Quit;
+                }
+                if ui.button("Cancel").clicked() {
+                    self.quit = QuitState::Running;
+                }
+            });
+        });
+    }
+
+    fn poll_screenshot(&mut self) {
+        let Some(rx) = &self.screenshot_rx else {
+            return;
+        };
+        match rx.try_recv() {
+            Ok(Ok(path)) => {
+                self.screenshot_rx = None;
+                self.info(format!("Window image written to {}", path.display()));
+            }
+            Ok(Err(e)) => {
+                self.screenshot_rx = None;
+                self.error(format!("Window export failed: {e}"));
+            }
+            Err(mpsc::TryRecvError::Empty) => {}
+            Err(mpsc::TryRecvError::Disconnected) => self.screenshot_rx = None,
+        }
+    }
+
+    pub(crate) fn set_screenshot_rx(&mut self, rx: mpsc::Receiver<Result<PathBuf, String>>) {
+        self.screenshot_rx = Some(rx);
+    }
+
+    /// The requested window export, taken by the eframe wrapper (it has the
+    /// viewport); `None` when none is pending.
+    pub(crate) fn take_window_export(&mut self) -> Option<PathBuf> {
+        self.window_export.take()
+    }
+
+    fn export_window_requested(&mut self) {
+        let path = super::export::window_image_path(&self.export_field);
+        self.window_export = Some(path);
+    }
+}
+
+/// Splits `r` into a top part of height `h` and the rest, `gap` apart.
+fn split_v(r: Rect, h: f32, gap: f32) -> (Rect, Rect) {
+    let top = Rect::from_min_size(r.min, egui::vec2(r.width(), h));
+    let bottom = Rect::from_min_max(egui::pos2(r.min.x, top.max.y + gap), r.max);
+    (top, bottom)
+}
+
+/// A framed panel with a title over `rect`.
+fn panel(ui: &mut egui::Ui, rect: Rect, title: &str, add: impl FnOnce(&mut egui::Ui)) {
+    let visuals = ui.visuals().clone();
+    ui.painter().rect(
+        rect,
+        6.0,
+        visuals.extreme_bg_color.gamma_multiply(0.6),
+        visuals.widgets.noninteractive.bg_stroke,
+        egui::StrokeKind::Inside,
+    );
+    let inner = rect.shrink(8.0);
+    ui.scope_builder(UiBuilder::new().max_rect(inner).id_salt(title), |ui| {
+        ui.set_clip_rect(rect);
+        ui.label(
+            RichText::new(title)
+                .strong()
+                .color(visuals.strong_text_color()),
+        );
+        add(ui);
+    });
+}

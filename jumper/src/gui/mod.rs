@@ -1,0 +1,200 @@
+//! The interactive jump simulator (feature `gui`): the lab's four panels.
+//!
+//! - inputs on the left: the control panel ([`control_panel`]) and the torque
+//!   editor ([`torque_editor`]);
+//! - outputs on the right: the animation with the report ([`animation`]) and
+//!   the result plots ([`plots`]).
+//!
+//! [`app::JumperApp::ui`] draws it all into one `egui::Ui` (testable headless
+//! with egui_kittest); [`run`] opens it in a window with eframe. The only
+//! calls into the simulation are in [`sim_bridge`].
+
+pub mod animation;
+pub mod app;
+pub mod control_panel;
+pub mod export;
+pub mod plots;
+pub mod sim_bridge;
+pub mod torque_editor;
+pub mod undo;
+
+pub use app::{Action, JumperApp, Mode, QuitState};
+
+use std::fmt;
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex, mpsc};
+use std::time::{Duration, Instant};
+
+use eframe::egui;
+
+/// How to start the simulator.
+#[derive(Debug, Clone, Default)]
+pub struct GuiOptions {
+    /// A settings file to load at start.
+    pub settings: Option<PathBuf>,
+    /// Self-closing smoke mode: close the window after this many seconds
+    /// (playing the animation meanwhile) and print the frame count.
+    pub smoke_seconds: Option<f64>,
+}
+
+/// Why the simulator could not run.
+#[derive(Debug, Clone, PartialEq)]
+pub enum GuiError {
+    /// No display to open a window on.
+    NoDisplay,
+    /// The window or its graphics context could not be created.
+    Window(String),
+}
+
+const WITHOUT_DISPLAY: &str = "Without a display, use the command line: \
+    `jumper simulate --settings FILE` runs a simulation and prints the report \
+    (`jumper init` writes a settings file); see `jumper --help`.";
+
+impl fmt::Display for GuiError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            GuiError::NoDisplay => write!(
+                f,
+                "the interactive simulator needs a display, and none was found \
+                 (DISPLAY is not set; this build draws through X11, so Wayland \
+                 needs XWayland).\n{WITHOUT_DISPLAY}"
+            ),
+            GuiError::Window(e) => write!(
+                f,
+                "could not open the simulator window: {e}\n{WITHOUT_DISPLAY}"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for GuiError {}
+
+/// Opens the simulator window and runs it until it is closed.
+pub fn run(options: GuiOptions) -> Result<(), GuiError> {
+    let display = std::env::var_os("DISPLAY").filter(|d| !d.is_empty());
+    if display.is_none() {
+        return Err(GuiError::NoDisplay);
+    }
+    let native = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default()
+            .with_title("Jumper: Simulation Lab #1")
+            .with_app_id("jumper")
+            .with_inner_size([1280.0, 800.0])
+            .with_min_inner_size([900.0, 600.0]),
+        ..Default::default()
+    };
+    // winit or glutin may panic rather than fail on a broken display: turn a
+    // panic during start-up into an error, with its message.
+    let caught: Arc<Mutex<Option<String>>> = Arc::new(Mutex::new(None));
+    let sink = caught.clone();
+    let previous_hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        if let Ok(mut m) = sink.lock() {
+            *m = Some(info.to_string());
+        }
+    }));
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        eframe::run_native(
+            "jumper",
+            native,
+            Box::new(move |cc| Ok(Box::new(Window::new(cc, options)))),
+        )
+    }));
+    std::panic::set_hook(previous_hook);
+    match result {
+        Ok(Ok(())) => Ok(()),
+        Ok(Err(e)) => Err(GuiError::Window(e.to_string())),
+        Err(_) => {
+            let msg = caught
+                .lock()
+                .ok()
+                .and_then(|m| m.clone())
+                .unwrap_or_else(|| "the windowing system failed".into());
+            Err(GuiError::Window(msg))
+        }
+    }
+}
+
+/// The eframe wrapper: window close, title, screenshots, smoke mode.
+struct Window {
+    app: JumperApp,
+    smoke: Option<(Instant, Duration)>,
+    frames: u64,
+    title: String,
+}
+
+impl Window {
+    fn new(cc: &eframe::CreationContext<'_>, options: GuiOptions) -> Self {
+        cc.egui_ctx.set_theme(egui::Theme::Dark);
+        let mut app = match &options.settings {
+            Some(path) => JumperApp::from_file(path),
+            None => JumperApp::new(),
+        };
+        let smoke = options
+            .smoke_seconds
+            .filter(|s| s.is_finite() && *s >= 0.0)
+            .map(|s| (Instant::now(), Duration::from_secs_f64(s.min(3600.0))));
+        if smoke.is_some() {
+            app.perform(Action::Animate);
+            app.anim.speed = 0.25;
+        }
+        Self {
+            app,
+            smoke,
+            frames: 0,
+            title: String::new(),
+        }
+    }
+}
+
+impl eframe::App for Window {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        let ctx = ui.ctx().clone();
+        if ctx.input(|i| i.viewport().close_requested())
+            && self.app.quit != QuitState::Quit
+            && self.smoke.is_none()
+        {
+            if self.app.is_dirty() {
+                ctx.send_viewport_cmd(egui::ViewportCommand::CancelClose);
+                self.app.quit = QuitState::Confirming;
+            } else {
+                self.app.quit = QuitState::Quit;
+            }
+        }
+        egui::Frame::central_panel(ui.style()).show(ui, |ui| self.app.ui(ui));
+
+        let title = self.app.title();
+        if title != self.title {
+            ctx.send_viewport_cmd(egui::ViewportCommand::Title(title.clone()));
+            self.title = title;
+        }
+        if let Some(path) = self.app.take_window_export() {
+            let (tx, rx) = mpsc::channel();
+            self.app.set_screenshot_rx(rx);
+            let repaint = ctx.clone();
+            ctx.request_screenshot(move |img| {
+                let [w, h] = img.size;
+                let _ = tx.send(export::save_rgba_png(&path, w, h, img.as_raw()).map(|()| path));
+                repaint.request_repaint();
+            });
+        }
+        self.frames += 1;
+        if let Some((start, limit)) = self.smoke {
+            if !self.app.anim.playing {
+                self.app.perform(Action::Animate);
+            }
+            if start.elapsed() >= limit {
+                println!(
+                    "smoke: window up for {:.1} s, {} frames drawn; closing",
+                    start.elapsed().as_secs_f64(),
+                    self.frames
+                );
+                self.app.quit = QuitState::Quit;
+            }
+            ctx.request_repaint_after(Duration::from_millis(30));
+        }
+        if self.app.quit == QuitState::Quit {
+            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+        }
+    }
+}

@@ -1,0 +1,260 @@
+//! The result plots: joint angles (deg), ground reaction forces (N) and the
+//! mass-centre height (m) against time, the comparison run drawn faintly,
+//! and a cursor at the animation time (drag in a plot to scrub).
+
+use eframe::egui::{self, Color32};
+use egui_plot::{GridInput, GridMark, HLine, Legend, Line, Plot, PlotPoint, PlotPoints, VLine};
+use nalgebra::SVector;
+
+use super::app::JumperApp;
+use super::sim_bridge::Run;
+use super::torque_editor::CURVE_COLORS;
+use crate::settings::CURVES;
+
+const FAINT: Color32 = Color32::from_rgba_premultiplied(110, 110, 110, 110);
+const CURSOR: Color32 = Color32::from_rgb(240, 80, 80);
+const NORMAL: Color32 = Color32::from_rgb(90, 160, 230);
+const TANGENTIAL: Color32 = Color32::from_rgb(235, 170, 60);
+
+impl JumperApp {
+    pub(crate) fn plots_panel(&mut self, ui: &mut egui::Ui) {
+        let Some(run) = self.run.as_ref() else {
+            ui.label("No result to plot.");
+            return;
+        };
+        let reference = self.pinned.as_ref().or(self.previous.as_ref());
+        let reference_name = if self.pinned.is_some() {
+            "pinned"
+        } else {
+            "previous"
+        };
+        let avail = ui.available_size();
+        let gap = 6.0;
+        let w = ((avail.x - gap) / 2.0).max(100.0);
+        let h = ((avail.y - gap) / 2.0).max(60.0);
+        let tf = run.duration();
+        let time = self.anim.time;
+        let standing = self.model.com(&SVector::zeros()).y;
+        let mut scrub = None;
+        ui.horizontal_top(|ui| {
+            ui.spacing_mut().item_spacing = egui::vec2(gap, gap);
+            scrub = scrub.or(angles_plot(
+                ui,
+                run,
+                reference,
+                reference_name,
+                egui::vec2(w, avail.y),
+                time,
+                tf,
+            ));
+            ui.vertical(|ui| {
+                scrub = scrub.or(forces_plot(ui, run, reference, egui::vec2(w, h), time, tf));
+                scrub = scrub.or(height_plot(
+                    ui,
+                    run,
+                    reference,
+                    egui::vec2(w, h),
+                    time,
+                    tf,
+                    standing,
+                ));
+            });
+        });
+        if let Some(t) = scrub {
+            self.anim.time = t.clamp(0.0, tf);
+            self.anim.playing = false;
+        }
+    }
+}
+
+fn base_plot(id: &str, size: egui::Vec2, tf: f64, y_label: &str) -> Plot<'static> {
+    Plot::new(id.to_string())
+        .width(size.x)
+        .height(size.y)
+        .allow_drag(false)
+        .allow_zoom(false)
+        .allow_scroll(false)
+        .allow_boxed_zoom(false)
+        .allow_double_click_reset(false)
+        .allow_axis_zoom_drag(false)
+        .auto_bounds([false, true])
+        .default_x_bounds(0.0, tf)
+        .y_axis_label(y_label.to_string())
+        .legend(Legend::default().follow_insertion_order(true))
+        .y_grid_spacer(nice_grid(4.0))
+        .x_grid_spacer(nice_grid(5.0))
+        .y_axis_formatter(tick_label)
+        .x_axis_formatter(tick_label)
+        .custom_x_axes(vec![
+            egui_plot::AxisHints::new(egui_plot::Axis::X)
+                .label("time (s)")
+                .label_spacing(24.0..=40.0),
+        ])
+}
+
+/// A tick label with the decimals its step needs.
+pub fn tick_label(mark: GridMark, _range: &std::ops::RangeInclusive<f64>) -> String {
+    let decimals = (-mark.step_size.log10().floor()).clamp(0.0, 6.0) as usize;
+    format!("{:.*}", decimals, mark.value)
+}
+
+/// Scrub time from a press or drag inside a plot.
+fn scrub_time(resp: &egui_plot::PlotResponse<()>) -> Option<f64> {
+    let r = &resp.response;
+    if r.dragged() || r.clicked() {
+        let p = r.interact_pointer_pos()?;
+        Some(resp.transform.value_from_position(p).x)
+    } else {
+        None
+    }
+}
+
+fn series(points: &[PlotPoint]) -> PlotPoints<'_> {
+    PlotPoints::Borrowed(points)
+}
+
+fn angles_plot(
+    ui: &mut egui::Ui,
+    run: &Run,
+    reference: Option<&Run>,
+    reference_name: &str,
+    size: egui::Vec2,
+    time: f64,
+    tf: f64,
+) -> Option<f64> {
+    let resp = base_plot("angles", size, tf, "joint angle (deg)").show(ui, |pui| {
+        pui.set_plot_bounds_x(0.0..=tf);
+        if let Some(r) = reference {
+            for a in &r.plots.angles {
+                pui.line(Line::new(reference_name, series(a)).color(FAINT).width(1.0));
+            }
+        }
+        for (j, a) in run.plots.angles.iter().enumerate() {
+            pui.line(
+                Line::new(CURVES[j], series(a))
+                    .color(CURVE_COLORS[j])
+                    .width(2.0),
+            );
+        }
+        pui.vline(VLine::new("", time).color(CURSOR).width(1.0));
+    });
+    scrub_time(&resp)
+}
+
+fn forces_plot(
+    ui: &mut egui::Ui,
+    run: &Run,
+    reference: Option<&Run>,
+    size: egui::Vec2,
+    time: f64,
+    tf: f64,
+) -> Option<f64> {
+    let resp = base_plot("forces", size, tf, "ground force (N)").show(ui, |pui| {
+        pui.set_plot_bounds_x(0.0..=tf);
+        pui.hline(HLine::new("", 0.0).color(Color32::from_gray(90)).width(1.0));
+        if let Some(r) = reference {
+            pui.line(
+                Line::new("", series(&r.plots.normal_force))
+                    .color(FAINT)
+                    .width(1.0),
+            );
+            pui.line(
+                Line::new("", series(&r.plots.tangential_force))
+                    .color(FAINT)
+                    .width(1.0),
+            );
+        }
+        pui.line(
+            Line::new("F_N normal", series(&run.plots.normal_force))
+                .color(NORMAL)
+                .width(2.0),
+        );
+        pui.line(
+            Line::new("F_T tangential", series(&run.plots.tangential_force))
+                .color(TANGENTIAL)
+                .width(2.0),
+        );
+        pui.vline(VLine::new("", time).color(CURSOR).width(1.0));
+    });
+    scrub_time(&resp)
+}
+
+fn height_plot(
+    ui: &mut egui::Ui,
+    run: &Run,
+    reference: Option<&Run>,
+    size: egui::Vec2,
+    time: f64,
+    tf: f64,
+    standing: f64,
+) -> Option<f64> {
+    let resp = base_plot("height", size, tf, "mass-centre height (m)")
+        .include_y(standing + 0.02)
+        .show(ui, |pui| {
+            pui.set_plot_bounds_x(0.0..=tf);
+            pui.hline(
+                HLine::new("standing", standing)
+                    .color(Color32::from_gray(120))
+                    .width(1.0),
+            );
+            if let Some(r) = reference {
+                pui.line(
+                    Line::new("", series(&r.plots.height))
+                        .color(FAINT)
+                        .width(1.0),
+                );
+            }
+            pui.line(
+                Line::new("H", series(&run.plots.height))
+                    .color(NORMAL)
+                    .width(2.0),
+            );
+            pui.vline(VLine::new("", time).color(CURSOR).width(1.0));
+        });
+    scrub_time(&resp)
+}
+
+/// A 1-2-5 step giving about `target` intervals over `range`.
+pub fn nice_step(range: f64, target: f64) -> f64 {
+    let raw = (range / target.max(1.0)).abs();
+    if !(raw.is_finite() && raw > 0.0) {
+        return 1.0;
+    }
+    let mag = 10f64.powf(raw.log10().floor());
+    let f = raw / mag;
+    let nice = if f < 1.5 {
+        1.0
+    } else if f < 3.5 {
+        2.0
+    } else if f < 7.5 {
+        5.0
+    } else {
+        10.0
+    };
+    nice * mag
+}
+
+/// Grid marks at a 1-2-5 step (about `target` labelled intervals), with
+/// unlabelled minor lines at a fifth of it.
+pub fn nice_grid(target: f64) -> impl Fn(GridInput) -> Vec<GridMark> {
+    move |input: GridInput| {
+        let (lo, hi) = input.bounds;
+        let step = nice_step(hi - lo, target);
+        let minor = step / 5.0;
+        let mut marks = Vec::new();
+        let first = (lo / minor).ceil() as i64;
+        let last = (hi / minor).floor() as i64;
+        if last - first > 10_000 {
+            return marks;
+        }
+        for k in first..=last {
+            let value = k as f64 * minor;
+            let major = k % 5 == 0;
+            marks.push(GridMark {
+                value,
+                step_size: if major { step } else { minor },
+            });
+        }
+        marks
+    }
+}

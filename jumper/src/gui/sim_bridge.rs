@@ -1,0 +1,157 @@
+//! The one place where the simulator calls the simulation library: static
+//! initialization and one forward simulation, turned into what the panels
+//! draw ([`Run`]).
+//!
+//! Everything the panels show comes from a [`Run`]; nothing else in the GUI
+//! integrates or evaluates the equations of motion.
+
+use std::time::{Duration, Instant};
+
+use egui_plot::PlotPoint;
+
+use crate::eom::{self, Model};
+use crate::settings::Settings;
+use crate::simulate::{Jumper, SimOptions, SimResult, simulate_jumper};
+
+/// Final forces below this fraction of body weight count as "near zero".
+pub const NEAR_ZERO_FRACTION: f64 = 0.02;
+
+/// Integrator steps allowed per simulation: far above a normal jump's few
+/// hundred, low enough that absurd torques fail in well under a second.
+pub const MAX_STEPS: usize = 20_000;
+
+/// The report numbers of one simulation ([`crate::summary::Summary`]).
+pub use crate::summary::Summary;
+
+/// The warnings the lab asks about: a constraint of a realistic jump broken.
+pub fn warnings(s: &Summary) -> Vec<String> {
+    let mut w = Vec::new();
+    if s.min_normal_force < 0.0 {
+        w.push(format!(
+            "F_N is negative at some time (min {:.1} N at t = {:.3} s): the ground would have to pull",
+            s.min_normal_force, s.min_normal_force_time
+        ));
+    }
+    for v in &s.hyperextension {
+        w.push(format!(
+            "The {} is hyperextended: past {:.1}° from t = {:.3} s (extreme {:.1}°)",
+            v.joint, v.limit_deg, v.time, v.extreme_deg
+        ));
+    }
+    for v in &s.hyperflexion {
+        w.push(format!(
+            "The {} is hyperflexed: past {:.1}° from t = {:.3} s (extreme {:.1}°)",
+            v.joint, v.limit_deg, v.time, v.extreme_deg
+        ));
+    }
+    let tol = NEAR_ZERO_FRACTION * s.body_weight;
+    if s.final_normal_force.abs() > tol || s.final_tangential_force.abs() > tol {
+        w.push(format!(
+            "Final forces are not near zero (|F| > {tol:.0} N, {:.0}% of body weight): no clean take-off",
+            NEAR_ZERO_FRACTION * 100.0
+        ));
+    }
+    w
+}
+
+/// Plot-ready series (built once per simulation, drawn every frame).
+#[derive(Debug, Clone, Default)]
+pub struct PlotData {
+    /// Joint angles in degrees (toe, ankle, knee, hip).
+    pub angles: [Vec<PlotPoint>; 4],
+    pub normal_force: Vec<PlotPoint>,
+    pub tangential_force: Vec<PlotPoint>,
+    pub height: Vec<PlotPoint>,
+}
+
+/// One simulation, as the panels show it.
+#[derive(Debug, Clone)]
+pub struct Run {
+    /// The settings that were simulated.
+    pub settings: Settings,
+    pub t: Vec<f64>,
+    /// Joint angles (rad), toe, ankle, knee, hip.
+    pub q: Vec<[f64; 4]>,
+    /// Stick-figure points per output time, in [`eom::POINTS`] order
+    /// (toe, ankle, knee, hip, heel, head).
+    pub points: Vec<[[f64; 2]; eom::NP]>,
+    /// Whole-body mass centre per output time (m).
+    pub com: Vec<[f64; 2]>,
+    pub summary: Summary,
+    pub plots: PlotData,
+    /// Wall time of the simulation call.
+    pub elapsed: Duration,
+}
+
+impl Run {
+    pub fn duration(&self) -> f64 {
+        self.t.last().copied().unwrap_or(0.0)
+    }
+
+    /// Index of the output sample at time `t` (clamped).
+    pub fn index_at(&self, t: f64) -> usize {
+        if self.t.is_empty() {
+            return 0;
+        }
+        let i = self.t.partition_point(|&s| s < t);
+        i.min(self.t.len() - 1)
+    }
+}
+
+/// The settings with every node set to the static torques of its pose and
+/// passive selection (the Initialize button).
+pub fn initialize(model: &Model, settings: &Settings) -> Result<Settings, String> {
+    crate::statics::initialize(model, settings).map_err(|e| e.to_string())
+}
+
+/// Simulates `settings` and builds the plot data.
+pub fn simulate(model: &Model, settings: &Settings) -> Result<Run, String> {
+    let start = Instant::now();
+    let jumper = Jumper::with_model(model.clone(), settings).map_err(|e| e.to_string())?;
+    let options = SimOptions {
+        max_steps: MAX_STEPS,
+        ..SimOptions::default()
+    };
+    let result = simulate_jumper(&jumper, &options).map_err(|e| e.to_string())?;
+    let elapsed = start.elapsed();
+    Ok(build_run(settings.clone(), result, elapsed))
+}
+
+fn build_run(settings: Settings, result: SimResult, elapsed: Duration) -> Run {
+    let n = result.samples.len();
+    let mut plots = PlotData::default();
+    for a in plots.angles.iter_mut() {
+        a.reserve(n);
+    }
+    plots.normal_force.reserve(n);
+    plots.tangential_force.reserve(n);
+    plots.height.reserve(n);
+    let mut t = Vec::with_capacity(n);
+    let mut q = Vec::with_capacity(n);
+    let mut points = Vec::with_capacity(n);
+    let mut com = Vec::with_capacity(n);
+    for s in &result.samples {
+        for (j, a) in plots.angles.iter_mut().enumerate() {
+            a.push(PlotPoint::new(s.t, s.q[j].to_degrees()));
+        }
+        plots.normal_force.push(PlotPoint::new(s.t, s.normal_force));
+        plots
+            .tangential_force
+            .push(PlotPoint::new(s.t, s.tangential_force));
+        plots.height.push(PlotPoint::new(s.t, s.com[1]));
+        t.push(s.t);
+        q.push(s.q);
+        points.push(s.points);
+        com.push(s.com);
+    }
+    Run {
+        settings,
+        t,
+        q,
+        points,
+        com,
+        summary: result.summary,
+        plots,
+        elapsed,
+    }
+}

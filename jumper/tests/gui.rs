@@ -1,0 +1,298 @@
+//! Headless UI tests of the interactive simulator (egui_kittest; no display,
+//! no GPU): widgets found by their labels, clicked, dragged and typed into.
+
+#![cfg(feature = "gui")]
+
+use eframe::egui;
+use egui::accesskit::Role;
+use egui_kittest::Harness;
+use egui_kittest::kittest::{NodeT, Queryable};
+use jumper::gui::JumperApp;
+use jumper::gui::app::{Level, QuitState};
+use jumper::settings::Settings;
+
+const SIZE: egui::Vec2 = egui::vec2(1280.0, 800.0);
+const KNEE: usize = 2;
+
+fn harness(app: JumperApp) -> Harness<'static, JumperApp> {
+    let mut h = Harness::builder()
+        .with_size(SIZE)
+        .build_ui_state(|ui, app: &mut JumperApp| app.ui(ui), app);
+    h.run();
+    h
+}
+
+/// The number in the report label after `name` (e.g. "Maximum jump height").
+fn report_value(h: &Harness<'_, JumperApp>, name: &str) -> f64 {
+    // The grid puts the value in the label right after the name.
+    let labels: Vec<String> = h
+        .get_all_by(|_| true)
+        .filter(|n| n.accesskit_node().role() == Role::Label)
+        .filter_map(|n| {
+            let a = n.accesskit_node();
+            a.label().or_else(|| a.value())
+        })
+        .collect();
+    let i = labels
+        .iter()
+        .position(|l| l == name)
+        .unwrap_or_else(|| panic!("no label {name:?} in {labels:?}"));
+    let text = &labels[i + 1];
+    text.split_whitespace()
+        .next()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("no number in {text:?}"))
+}
+
+fn click(h: &mut Harness<'_, JumperApp>, label: &str) {
+    h.get_by_label(label).click();
+    h.run();
+}
+
+/// Drags node `i` of curve `j` vertically by `dy` points.
+fn drag_node(h: &mut Harness<'_, JumperApp>, j: usize, i: usize, dy: f32) {
+    let app = h.state();
+    let start = app
+        .editor
+        .node_screen_pos(&app.settings.controls, j, i)
+        .expect("curve drawn");
+    h.hover_at(start);
+    h.run();
+    h.drag_at(start);
+    h.run();
+    for k in 1..=4 {
+        h.drag_at(start + egui::vec2(0.0, dy * k as f32 / 4.0));
+        h.run();
+    }
+    h.drop_at(start + egui::vec2(0.0, dy));
+    h.run();
+}
+
+#[test]
+fn initialize_then_simulate_shows_the_static_result() {
+    let mut h = harness(JumperApp::new());
+    click(&mut h, "Initialize");
+    click(&mut h, "Simulate");
+    let run = h.state().run.as_ref().expect("a run");
+    let bw = run.summary.body_weight;
+    assert!((bw - 806.9).abs() < 1.0, "body weight {bw}");
+    let fnorm = report_value(&h, "Final normal force");
+    let height = report_value(&h, "Maximum jump height");
+    assert!(
+        (fnorm - bw).abs() < 0.5,
+        "final normal force {fnorm} vs {bw}"
+    );
+    // Still: the mass centre stays where it started, so Eq. 4 gives the
+    // squat's depth below standing (no rise).
+    let s = &run.summary;
+    let start = run.plots.height[0].y;
+    let rise = height - (start - s.standing_height);
+    assert!(rise.abs() < 1e-3, "jump height {height}, rise {rise}");
+    assert!((s.final_height - start).abs() < 1e-6);
+    // Shown as well as computed.
+    assert!((run.summary.final_normal_force - bw).abs() < 1e-3 * bw);
+    assert!(h.state().sim_error.is_none());
+}
+
+#[test]
+fn dragging_a_knee_node_changes_the_jump_height() {
+    let mut h = harness(JumperApp::new());
+    let before = report_value(&h, "Maximum jump height");
+    let node_before = h.state().settings.controls.knee[5];
+    drag_node(&mut h, KNEE, 5, -60.0);
+    let node_after = h.state().settings.controls.knee[5];
+    assert!(
+        node_after > node_before + 10.0,
+        "dragging up raises the knee torque: {node_before} -> {node_after}"
+    );
+    let after = report_value(&h, "Maximum jump height");
+    assert!(
+        (after - before).abs() > 1e-3,
+        "jump height did not change: {before} -> {after}"
+    );
+    // Only that node moved.
+    let s = &h.state().settings.controls;
+    assert_eq!(s.knee[4], node_before);
+    assert_eq!(s.knee[6], node_before);
+}
+
+#[test]
+fn a_locked_curve_does_not_move() {
+    let mut h = harness(JumperApp::new());
+    click(&mut h, "Lock knee");
+    let before = h.state().settings.controls.knee;
+    drag_node(&mut h, KNEE, 5, -60.0);
+    assert_eq!(h.state().settings.controls.knee, before);
+}
+
+#[test]
+fn toggling_a_checkbox_changes_the_result() {
+    let mut h = harness(JumperApp::new());
+    // The static torques of the default pose ignore the ligaments, which act
+    // at this pose (the ankle is past its dorsiflexion stop's knee point).
+    let before = h.state().run.as_ref().unwrap().summary.clone();
+    click(&mut h, "Ligament");
+    assert!(h.state().settings.passive.ligament);
+    let after = h.state().run.as_ref().unwrap().summary.clone();
+    assert_ne!(before, after, "switching ligaments on changes nothing");
+    assert!(
+        (before.max_jump_height - after.max_jump_height).abs() > 1e-6
+            || (before.final_normal_force - after.final_normal_force).abs() > 1e-6
+    );
+}
+
+#[test]
+fn save_then_load_round_trips_the_settings() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("lab.toml");
+    let mut h = harness(JumperApp::new());
+    drag_node(&mut h, KNEE, 3, -40.0);
+    h.get_by_label("Ligament").click();
+    h.run();
+    let edited: Settings = h.state().settings.clone();
+    assert!(h.state().is_dirty());
+
+    assert!(h.query_by_label("Settings file").is_some());
+    h.state_mut().file_field = path.display().to_string();
+    h.run();
+    click(&mut h, "Save");
+    assert!(!h.state().is_dirty(), "{:?}", h.state().last_message());
+    assert_eq!(Settings::load(&path).unwrap(), edited);
+
+    // Change everything, then load back.
+    click(&mut h, "Ground");
+    drag_node(&mut h, KNEE, 3, 70.0);
+    assert_ne!(h.state().settings, edited);
+    click(&mut h, "Load");
+    assert_eq!(h.state().settings, edited);
+    assert!(!h.state().is_dirty());
+    assert_eq!(h.state().current_file.as_deref(), Some(path.as_path()));
+}
+
+#[test]
+fn a_file_that_fails_to_load_keeps_the_work_and_says_why() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad.toml");
+    std::fs::write(
+        &path,
+        "format = \"jumper-settings/1\"\n[pose]\nankle = 30\n",
+    )
+    .unwrap();
+    let mut h = harness(JumperApp::new());
+    drag_node(&mut h, KNEE, 3, -40.0);
+    let work = h.state().settings.clone();
+    h.state_mut().file_field = path.display().to_string();
+    click(&mut h, "Load");
+    assert_eq!(h.state().settings, work);
+    let m = h.state().last_message().unwrap().clone();
+    assert_eq!(m.level, Level::Error);
+    assert!(m.text.contains("Load failed"), "{}", m.text);
+    assert!(h.query_by_label_contains("Load failed").is_some());
+}
+
+#[test]
+fn undo_restores_the_previous_node_value() {
+    let mut h = harness(JumperApp::new());
+    let original = h.state().settings.controls.knee[5];
+    drag_node(&mut h, KNEE, 5, -50.0);
+    let dragged = h.state().settings.controls.knee[5];
+    assert_ne!(dragged, original);
+    click(&mut h, "Undo");
+    assert_eq!(h.state().settings.controls.knee[5], original);
+    click(&mut h, "Redo");
+    assert_eq!(h.state().settings.controls.knee[5], dragged);
+    // Keyboard too.
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.run();
+    assert_eq!(h.state().settings.controls.knee[5], original);
+}
+
+#[test]
+fn an_integration_failure_shows_a_message() {
+    let mut h = harness(JumperApp::new());
+    // Select a knee node, then type an absurd torque into the node field.
+    drag_node(&mut h, KNEE, 4, 0.0);
+    assert_eq!(h.state().editor.selected, Some((KNEE, 4)));
+    h.get_by_label("Selected node torque (N m)")
+        .set_value_accesskit(1e9);
+    h.run();
+    assert_eq!(h.state().settings.controls.knee[4], 1e9);
+    let err = h.state().sim_error.clone().expect("the simulation fails");
+    assert!(
+        h.query_by_label_contains("Simulation failed").is_some(),
+        "no failure message shown for {err}"
+    );
+    // And undo brings the jumper back.
+    click(&mut h, "Undo");
+    assert!(h.state().sim_error.is_none());
+}
+
+#[test]
+fn pose_angles_are_labelled_and_initialize_uses_them() {
+    let mut h = harness(JumperApp::new());
+    h.get_by_label("Knee angle").set_value_accesskit(60.0);
+    h.run();
+    assert_eq!(h.state().settings.pose.knee, 60.0);
+    click(&mut h, "Initialize");
+    let fnorm = report_value(&h, "Final normal force");
+    let bw = h.state().run.as_ref().unwrap().summary.body_weight;
+    assert!((fnorm - bw).abs() < 0.5, "static at the new pose: {fnorm}");
+}
+
+#[test]
+fn quit_with_unsaved_changes_asks_first() {
+    let mut h = harness(JumperApp::new());
+    click(&mut h, "Quit");
+    assert_eq!(h.state().quit, QuitState::Quit, "nothing to save: quits");
+
+    let mut h = harness(JumperApp::new());
+    drag_node(&mut h, KNEE, 2, -30.0);
+    click(&mut h, "Quit");
+    assert_eq!(h.state().quit, QuitState::Confirming);
+    click(&mut h, "Cancel");
+    assert_eq!(h.state().quit, QuitState::Running);
+    click(&mut h, "Quit");
+    click(&mut h, "Quit without saving");
+    assert_eq!(h.state().quit, QuitState::Quit);
+}
+
+#[test]
+fn optimization_mode_says_not_available() {
+    let mut h = harness(JumperApp::new());
+    click(&mut h, "Optimization");
+    assert!(h.query_by_label_contains("not available yet").is_some());
+    click(&mut h, "Simulation");
+    assert!(h.query_by_label("Initialize").is_some());
+}
+
+#[test]
+fn animate_plays_to_the_end() {
+    let mut h = harness(JumperApp::new());
+    drag_node(&mut h, KNEE, 6, -80.0);
+    h.get_by_label("Animate").click();
+    h.step();
+    h.step();
+    assert!(h.state().anim.playing);
+    for _ in 0..2000 {
+        if !h.state().anim.playing {
+            break;
+        }
+        h.step();
+        eprintln!("t {}", h.state().anim.time);
+    }
+    let app = h.state();
+    assert!(!app.anim.playing, "stopped at the end");
+    assert_eq!(app.anim.time, app.run.as_ref().unwrap().duration());
+}
+
+#[test]
+fn export_report_writes_a_png() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("report.png");
+    let mut h = harness(JumperApp::new());
+    h.state_mut().export_field = path.display().to_string();
+    click(&mut h, "Export report PNG");
+    let bytes = std::fs::read(&path).expect("report written");
+    assert_eq!(&bytes[1..4], b"PNG");
+    assert!(bytes.len() > 20_000, "a report with text and plots");
+}
