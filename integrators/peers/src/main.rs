@@ -22,7 +22,7 @@ usage: cargo run --release -p integrators-peers --features peers -- [options]
   --solver LIST    comma-separated solvers (default all built in):
                    radau5, bdf (ours); russell-radau5, de-radau5, diffsol-bdf, de-bdf
   --time SECS      wall time per cell of the main table (default 0.5)
-  --wp-time SECS   wall time per cell of the work-precision tables (default 0.1)
+  --wp-time SECS   wall time per cell of the work-precision tables (default 0.2)
   --rtol X         tolerance of the main table (default 1e-6)
   --wp-rtols LIST  work-precision tolerances (default 1e-3,1e-4,...,1e-10)
   --no-wp          skip the work-precision tables
@@ -50,7 +50,7 @@ fn parse_args() -> Result<Args, String> {
         problems: ProblemId::ALL.to_vec(),
         solvers: SolverId::available(),
         time: 0.5,
-        wp_time: 0.1,
+        wp_time: 0.2,
         rtol: 1e-6,
         wp_rtols: (3..=10).map(|k| 10f64.powi(-k)).collect(),
         wp: true,
