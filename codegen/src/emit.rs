@@ -221,12 +221,13 @@ impl<'a> FnEmitter<'a> {
                         };
                         let other_leaf = self.pool.sym(other);
                         let both = self.uses.contains_key(&other_leaf);
-                        let a = self.operand(def.angle);
-                        let a = paren(a, Prec::Atom);
+                        let (angle, prec) = self.operand(def.angle);
+                        let a = paren((angle.clone(), prec), Prec::Atom);
                         if both {
+                            // One shared argument reduction (templates/sin_cos.rs).
                             self.ops.trig += 2;
                             self.lets
-                                .push(quote!(let (#s_name, #c_name) = #a.sin_cos();));
+                                .push(quote!(let (#s_name, #c_name) = sin_cos(#angle);));
                             self.done.insert(
                                 other_leaf,
                                 if is_cos {
@@ -532,6 +533,10 @@ pub struct Report {
     /// Every generated function, by name.
     pub functions: Vec<(String, OpCounts)>,
 }
+
+/// The sin/cos kernel pasted into every generated file (fdlibm/musl kernels:
+/// about 1 ulp, faster than libm's separate sin and cos).
+const SIN_COS_SOURCE: &str = include_str!("../templates/sin_cos.rs");
 
 fn header_comment(model: &Model) -> String {
     format!(
@@ -1084,10 +1089,9 @@ pub fn generate_source(
     };
     let parsed: syn::File = syn::parse2(file)
         .map_err(|e| format!("internal error: generated code does not parse: {e}"))?;
-    let text = format!(
-        "{}\n{}",
-        header_comment(model),
-        prettyplease::unparse(&parsed)
-    );
+    let body = prettyplease::unparse(&parsed);
+    // The kernel goes in only when some basic angle needs both sin and cos.
+    let kernel = if body.contains("= sin_cos(") { SIN_COS_SOURCE } else { "" };
+    let text = format!("{}\n{}\n{}", header_comment(model), body, kernel);
     Ok((text, report))
 }
