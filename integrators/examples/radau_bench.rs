@@ -5,7 +5,7 @@
 //! without output (as the Fortran reference runs do), and prints the median wall time
 //! over many repetitions, the work counters and the digits at t_end, next to Hairer's
 //! RADAU5 numbers measured on this machine (`shared/reference/integrators.md`).
-//! Optional argument: rtol (default 1e-6).
+//! Optional arguments: rtol (default 1e-6) and a problem id to run only that one.
 
 use std::time::Instant;
 
@@ -46,12 +46,19 @@ fn dopri<const N: usize, P: OdeProblem<Const<N>>>(
     run(s, problem, spec.t_end)
 }
 
-/// Median wall time in microseconds of `f`, repeated for about 0.3 s (at least 11 times).
-fn median_us(mut f: impl FnMut()) -> f64 {
+/// Median and minimum wall time in microseconds of `f`, repeated for about 0.3 s (at
+/// least 11 times). On a loaded machine the minimum is the better estimate of the
+/// uncontended time; the median is what the reference table reports.
+fn median_us(mut f: impl FnMut()) -> (f64, f64) {
     let start = Instant::now();
     f();
     let once = start.elapsed().as_secs_f64();
-    let reps = ((0.3 / once) as usize).clamp(11, 50_000);
+    // RADAU_BENCH_REPS=1 runs each solve once more (for instruction counting with
+    // callgrind, which does not depend on the machine's load).
+    let reps = std::env::var("RADAU_BENCH_REPS")
+        .ok()
+        .and_then(|r| r.parse().ok())
+        .unwrap_or(((0.3 / once) as usize).clamp(11, 50_000));
     let mut times = Vec::with_capacity(reps);
     for _ in 0..reps {
         let t0 = Instant::now();
@@ -59,7 +66,7 @@ fn median_us(mut f: impl FnMut()) -> f64 {
         times.push(t0.elapsed().as_secs_f64());
     }
     times.sort_by(|a, b| a.total_cmp(b));
-    times[reps / 2] * 1e6
+    (times[reps / 2] * 1e6, times[0] * 1e6)
 }
 
 fn bench<const N: usize, P: OdeProblem<Const<N>> + Clone>(
@@ -69,6 +76,11 @@ fn bench<const N: usize, P: OdeProblem<Const<N>> + Clone>(
     fortran: &str,
     with_dopri: bool,
 ) {
+    if let Some(only) = std::env::args().nth(2)
+        && only != spec.id
+    {
+        return;
+    }
     let options = Options::with_tol(rtol, spec.atol * rtol / spec.rtol);
     let atol = spec.atol * rtol / spec.rtol;
     match radau(&mut problem.clone(), &spec, &options) {
@@ -78,9 +90,10 @@ fn bench<const N: usize, P: OdeProblem<Const<N>> + Clone>(
                 std::hint::black_box(radau(&mut problem.clone(), &spec, &options));
             });
             println!(
-                "| {:<9} | Radau5 | {:>9.1} us | {:>5} | {:>5} | {:>4} | {:>5} | {:>4} | {:>4} | {:>5.2} | {} |",
+                "| {:<9} | Radau5 | {:>7.1} us | {:>7.1} us | {:>5} | {:>5} | {:>4} | {:>5} | {:>4} | {:>4} | {:>5.2} | {} |",
                 spec.id,
-                us,
+                us.0,
+                us.1,
                 st.accepted_steps,
                 st.steps(),
                 nrejct,
@@ -103,9 +116,10 @@ fn bench<const N: usize, P: OdeProblem<Const<N>> + Clone>(
                 std::hint::black_box(dopri(&mut problem.clone(), &spec, &options));
             });
             println!(
-                "| {:<9} | DoPri5 | {:>9.1} us | {:>5} | {:>5} | {:>4} | {:>5} | {:>4} | {:>4} | {:>5.2} | |",
+                "| {:<9} | DoPri5 | {:>7.1} us | {:>7.1} us | {:>5} | {:>5} | {:>4} | {:>5} | {:>4} | {:>4} | {:>5.2} | |",
                 spec.id,
-                us,
+                us.0,
+                us.1,
                 st.accepted_steps,
                 st.steps(),
                 st.rejected_steps,
@@ -126,9 +140,9 @@ fn main() {
         .unwrap_or(1e-6);
     println!("rtol = {rtol:e}, atol as suggested by the test set (scaled with rtol)");
     println!(
-        "| problem | method | median time | accepted | computed (NSTEP) | NREJCT | f evals | Jacobians | LUs | digits | Fortran RADAU5 at 1e-6 |"
+        "| problem | method | median time | min time | accepted | computed (NSTEP) | NREJCT | f evals | Jacobians | LUs | digits | Fortran RADAU5 at 1e-6 |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
     let (p, s) = testset::rober();
     bench(p, s, rtol, "79 us, 208 steps, 1495 f, mescd 8.0", false);
     let (p, s) = testset::rober1e5();

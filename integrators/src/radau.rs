@@ -232,6 +232,7 @@ where
     y: OVector<f64, D>,
     /// f(t, y) at the current point (RADAU5's Y0).
     f0: OVector<f64, D>,
+    /// 1 / (atol'_i + rtol' |y_i|): the inverse error scale.
     scal: OVector<f64, D>,
     z1: OVector<f64, D>,
     z2: OVector<f64, D>,
@@ -418,7 +419,8 @@ where
     /// scal_i = atol'_i + rtol' |y_i|.
     fn update_scale(&mut self) {
         for i in 0..self.y.len() {
-            self.scal[i] = self.atol[i] + self.rtol * self.y[i].abs();
+            // Stored inverted: the norms multiply instead of divide.
+            self.scal[i] = 1.0 / (self.atol[i] + self.rtol * self.y[i].abs());
         }
     }
 
@@ -499,14 +501,11 @@ where
     /// The stage derivatives f(t + c_i h, y + Z_i), written over z1..z3 (as RADAU5 does).
     fn stage_rhs<P: OdeProblem<D>>(&mut self, problem: &mut P) {
         let (t, h) = (self.t, self.h);
-        self.tmp.copy_from(&self.y);
-        self.tmp += &self.z1;
+        self.y.add_to(&self.z1, &mut self.tmp);
         problem.rhs(t + C1 * h, &self.tmp, &mut self.z1);
-        self.tmp.copy_from(&self.y);
-        self.tmp += &self.z2;
+        self.y.add_to(&self.z2, &mut self.tmp);
         problem.rhs(t + C2 * h, &self.tmp, &mut self.z2);
-        self.tmp.copy_from(&self.y);
-        self.tmp += &self.z3;
+        self.y.add_to(&self.z3, &mut self.tmp);
         problem.rhs(t + h, &self.tmp, &mut self.z3);
         self.stats.rhs_evals += 3;
     }
@@ -563,9 +562,9 @@ where
             newt += 1;
             let mut sum = 0.0;
             for i in 0..self.y.len() {
-                let d1 = self.z1[i] / self.scal[i];
-                let d2 = self.z2[i] / self.scal[i];
-                let d3 = self.z3[i] / self.scal[i];
+                let d1 = self.z1[i] * self.scal[i];
+                let d2 = self.z2[i] * self.scal[i];
+                let d3 = self.z3[i] * self.scal[i];
                 sum += d1 * d1 + d2 * d2 + d3 * d3;
             }
             let dyno = (sum / n3).sqrt();
@@ -952,14 +951,15 @@ where
     v.iter().all(|x| x.is_finite())
 }
 
-fn scaled_rms<D: Dim>(x: &OVector<f64, D>, scale: &OVector<f64, D>) -> f64
+/// sqrt(mean((x_i * inv_scale_i)^2)).
+fn scaled_rms<D: Dim>(x: &OVector<f64, D>, inv_scale: &OVector<f64, D>) -> f64
 where
     DefaultAllocator: Allocator<D>,
 {
     let n = x.len();
     let mut s = 0.0;
     for i in 0..n {
-        let r = x[i] / scale[i];
+        let r = x[i] * inv_scale[i];
         s += r * r;
     }
     (s / n as f64).sqrt()
@@ -972,45 +972,44 @@ where
 // ---------------------------------------------------------------------------
 
 /// Factorises `a` in place (multipliers stored negated below the diagonal,
-/// reciprocal pivots on it).
-/// Returns false if a zero pivot is met.
+/// reciprocal pivots on it). Returns false if a zero pivot is met.
+/// Columns are handled as slices and zipped, so the inner loops carry no bounds
+/// checks and vectorise.
 #[inline(always)]
 fn lu_real(n: usize, a: &mut [f64], ip: &mut [usize]) -> bool {
+    let a = &mut a[..n * n];
     for k in 0..n {
-        let col = k * n;
+        let (done, rest) = a.split_at_mut((k + 1) * n);
+        let colk = &mut done[k * n..];
         let mut m = k;
-        let mut big = a[col + k].abs();
-        for i in k + 1..n {
-            let v = a[col + i].abs();
-            if v > big {
-                big = v;
+        let mut big = colk[k].abs();
+        for (i, v) in colk.iter().enumerate().skip(k + 1) {
+            if v.abs() > big {
+                big = v.abs();
                 m = i;
             }
         }
         ip[k] = m;
-        let t = a[col + m];
-        if t == 0.0 || !t.is_finite() {
+        let t = colk[m];
+        // (A NaN in J passes through to the Newton iterates, where it is caught.)
+        if t == 0.0 {
             return false;
         }
         let inv = 1.0 / t;
-        if k + 1 == n {
-            a[col + k] = inv;
-            break;
-        }
-        a[col + m] = a[col + k];
+        colk[m] = colk[k];
         // The diagonal keeps 1/pivot so that solves multiply instead of divide.
-        a[col + k] = inv;
-        let rinv = -inv;
-        for i in k + 1..n {
-            a[col + i] *= rinv;
+        colk[k] = inv;
+        let mult = &mut colk[k + 1..];
+        for x in mult.iter_mut() {
+            *x *= -inv;
         }
-        for j in k + 1..n {
-            let cj = j * n;
-            a.swap(cj + m, cj + k);
-            let t = a[cj + k];
+        let mult = &colk[k + 1..];
+        for colj in rest.chunks_exact_mut(n) {
+            colj.swap(m, k);
+            let t = colj[k];
             if t != 0.0 {
-                for i in k + 1..n {
-                    a[cj + i] += a[col + i] * t;
+                for (x, l) in colj[k + 1..].iter_mut().zip(mult) {
+                    *x += l * t;
                 }
             }
         }
@@ -1021,21 +1020,21 @@ fn lu_real(n: usize, a: &mut [f64], ip: &mut [usize]) -> bool {
 /// Solves A x = b with the factors of [`lu_real`], b overwritten by x.
 #[inline(always)]
 fn lu_solve_real(n: usize, a: &[f64], ip: &[usize], b: &mut [f64]) {
-    for k in 0..n.saturating_sub(1) {
-        let m = ip[k];
-        b.swap(m, k);
-        let t = b[k];
-        let col = k * n;
-        for i in k + 1..n {
-            b[i] += a[col + i] * t;
+    let b = &mut b[..n];
+    for (k, col) in a[..n * n].chunks_exact(n).enumerate() {
+        b.swap(ip[k], k);
+        let (head, tail) = b.split_at_mut(k + 1);
+        let t = head[k];
+        for (x, l) in tail.iter_mut().zip(&col[k + 1..]) {
+            *x += l * t;
         }
     }
-    for k in (0..n).rev() {
-        let col = k * n;
-        b[k] *= a[col + k];
-        let t = -b[k];
-        for i in 0..k {
-            b[i] += a[col + i] * t;
+    for (k, col) in a[..n * n].chunks_exact(n).enumerate().rev() {
+        let (head, tail) = b.split_at_mut(k);
+        tail[0] *= col[k];
+        let t = -tail[0];
+        for (x, u) in head.iter_mut().zip(&col[..k]) {
+            *x += u * t;
         }
     }
 }
@@ -1043,52 +1042,49 @@ fn lu_solve_real(n: usize, a: &[f64], ip: &[usize], b: &mut [f64]) {
 /// Complex version of [`lu_real`] on separate real and imaginary parts.
 #[inline(always)]
 fn lu_complex(n: usize, ar: &mut [f64], ai: &mut [f64], ip: &mut [usize]) -> bool {
+    let (ar, ai) = (&mut ar[..n * n], &mut ai[..n * n]);
     for k in 0..n {
-        let col = k * n;
+        let (done_r, rest_r) = ar.split_at_mut((k + 1) * n);
+        let (done_i, rest_i) = ai.split_at_mut((k + 1) * n);
+        let (colr, coli) = (&mut done_r[k * n..], &mut done_i[k * n..]);
         let mut m = k;
-        let mut big = ar[col + k].abs() + ai[col + k].abs();
+        let mut big = colr[k].abs() + coli[k].abs();
         for i in k + 1..n {
-            let v = ar[col + i].abs() + ai[col + i].abs();
+            let v = colr[i].abs() + coli[i].abs();
             if v > big {
                 big = v;
                 m = i;
             }
         }
         ip[k] = m;
-        let (tr, ti) = (ar[col + m], ai[col + m]);
-        if (tr == 0.0 && ti == 0.0) || !(tr.is_finite() && ti.is_finite()) {
+        let (tr, ti) = (colr[m], coli[m]);
+        if tr == 0.0 && ti == 0.0 {
             return false;
         }
         // 1/t, kept on the diagonal so that solves multiply instead of divide.
         let den = tr * tr + ti * ti;
         let (vr, vi) = (tr / den, -ti / den);
-        if k + 1 == n {
-            ar[col + k] = vr;
-            ai[col + k] = vi;
-            break;
-        }
-        ar[col + m] = ar[col + k];
-        ai[col + m] = ai[col + k];
-        ar[col + k] = vr;
-        ai[col + k] = vi;
+        colr[m] = colr[k];
+        coli[m] = coli[k];
+        colr[k] = vr;
+        coli[k] = vi;
+        // Multipliers -a_ik / t.
         let (rr, ri) = (-vr, -vi);
-        for i in k + 1..n {
-            let (xr, xi) = (ar[col + i], ai[col + i]);
-            ar[col + i] = xr * rr - xi * ri;
-            ai[col + i] = xr * ri + xi * rr;
+        for (xr, xi) in colr[k + 1..].iter_mut().zip(coli[k + 1..].iter_mut()) {
+            let (a, b) = (*xr, *xi);
+            *xr = a * rr - b * ri;
+            *xi = a * ri + b * rr;
         }
-        for j in k + 1..n {
-            let cj = j * n;
-            let (tr, ti) = (ar[cj + m], ai[cj + m]);
-            ar[cj + m] = ar[cj + k];
-            ai[cj + m] = ai[cj + k];
-            ar[cj + k] = tr;
-            ai[cj + k] = ti;
+        let (mr, mi) = (&colr[k + 1..], &coli[k + 1..]);
+        for (cr, ci) in rest_r.chunks_exact_mut(n).zip(rest_i.chunks_exact_mut(n)) {
+            cr.swap(m, k);
+            ci.swap(m, k);
+            let (tr, ti) = (cr[k], ci[k]);
             if tr != 0.0 || ti != 0.0 {
-                for i in k + 1..n {
-                    let (mr, mi) = (ar[col + i], ai[col + i]);
-                    ar[cj + i] += mr * tr - mi * ti;
-                    ai[cj + i] += mr * ti + mi * tr;
+                let targets = cr[k + 1..].iter_mut().zip(ci[k + 1..].iter_mut());
+                for ((xr, xi), (lr, li)) in targets.zip(mr.iter().zip(mi)) {
+                    *xr += lr * tr - li * ti;
+                    *xi += lr * ti + li * tr;
                 }
             }
         }
@@ -1106,31 +1102,33 @@ fn lu_solve_complex(
     br: &mut [f64],
     bi: &mut [f64],
 ) {
-    for k in 0..n.saturating_sub(1) {
+    let (br, bi) = (&mut br[..n], &mut bi[..n]);
+    let cols = || ar[..n * n].chunks_exact(n).zip(ai[..n * n].chunks_exact(n));
+    for (k, (cr, ci)) in cols().enumerate() {
         let m = ip[k];
-        let (tr, ti) = (br[m], bi[m]);
-        br[m] = br[k];
-        bi[m] = bi[k];
-        br[k] = tr;
-        bi[k] = ti;
-        let col = k * n;
-        for i in k + 1..n {
-            let (mr, mi) = (ar[col + i], ai[col + i]);
-            br[i] += mr * tr - mi * ti;
-            bi[i] += mr * ti + mi * tr;
+        br.swap(m, k);
+        bi.swap(m, k);
+        let (hr, tr_) = br.split_at_mut(k + 1);
+        let (hi, ti_) = bi.split_at_mut(k + 1);
+        let (tr, ti) = (hr[k], hi[k]);
+        let targets = tr_.iter_mut().zip(ti_.iter_mut());
+        for ((xr, xi), (lr, li)) in targets.zip(cr[k + 1..].iter().zip(&ci[k + 1..])) {
+            *xr += lr * tr - li * ti;
+            *xi += lr * ti + li * tr;
         }
     }
-    for k in (0..n).rev() {
-        let col = k * n;
-        let (dr, di) = (ar[col + k], ai[col + k]);
-        let (xr, xi) = (br[k], bi[k]);
+    for (k, (cr, ci)) in cols().enumerate().rev() {
+        let (hr, tr_) = br.split_at_mut(k);
+        let (hi, ti_) = bi.split_at_mut(k);
+        let (dr, di) = (cr[k], ci[k]);
+        let (xr, xi) = (tr_[0], ti_[0]);
         let (qr, qi) = (xr * dr - xi * di, xr * di + xi * dr);
-        br[k] = qr;
-        bi[k] = qi;
-        for i in 0..k {
-            let (mr, mi) = (ar[col + i], ai[col + i]);
-            br[i] -= mr * qr - mi * qi;
-            bi[i] -= mr * qi + mi * qr;
+        tr_[0] = qr;
+        ti_[0] = qi;
+        let targets = hr.iter_mut().zip(hi.iter_mut());
+        for ((yr, yi), (ur, ui)) in targets.zip(cr[..k].iter().zip(&ci[..k])) {
+            *yr -= ur * qr - ui * qi;
+            *yi -= ur * qi + ui * qr;
         }
     }
 }

@@ -115,7 +115,7 @@ impl OdeProblem<Const<4>> for Arenstorf {
 
 #[test]
 fn arenstorf_orbit_closes() {
-    let y0 = SVector::<f64, 4>::new(0.994, 0.0, 0.0, -2.001_585_106_379_082_522_4);
+    let y0 = SVector::<f64, 4>::new(0.994, 0.0, 0.0, -2.001_585_106_379_082_5);
     let options = Options::with_tol(1e-10, 1e-10);
     let sol = solve_ivp(
         Method::DoPri5,
