@@ -55,6 +55,9 @@ where
     if t_end == t0 {
         return Err(FailureKind::InvalidInput("empty span: t_end == t0"));
     }
+    if y0.is_empty() {
+        return Err(FailureKind::InvalidInput("empty system"));
+    }
     if y0.len() != dim.value() {
         return Err(FailureKind::InvalidInput(
             "y0 does not have the problem's dimension",

@@ -3,7 +3,7 @@
 
 use integrators::dopri::{DoPri5, DoPriConfig};
 use integrators::{Method, OdeProblem, Options, Output, Stepper, solve_ivp};
-use nalgebra::{Const, SVector, Vector2};
+use nalgebra::{Const, DVector, Dyn, SVector, Vector2};
 
 /// y1' = -y2 + y1 (1 - r^2), y2' = y1 + y2 (1 - r^2), exact solution (cos t, sin t).
 struct Circle;
@@ -159,4 +159,71 @@ fn adaptive_error_follows_the_tolerance() {
         errs.push(err);
     }
     assert!(errs[0] > errs[1] && errs[1] > errs[2], "{errs:?}");
+}
+
+#[test]
+fn dense_segment_matches_dense_into() {
+    let options = Options::with_tol(1e-6, 1e-8);
+    let mut p = Circle;
+    let mut s = DoPri5::new(&mut p, 0.0, exact(0.0), T_END, &options).unwrap();
+    let (mut a, mut b) = (Vector2::zeros(), Vector2::zeros());
+    for _ in 0..5 {
+        s.step(&mut p).unwrap();
+        let seg = s.dense_segment();
+        for k in 0..=4 {
+            let t = s.t_prev() + (s.t() - s.t_prev()) * k as f64 / 4.0;
+            s.dense_into(t, &mut a);
+            seg.eval_into(t, &mut b);
+            assert!((a - b).norm() < 1e-14, "{a} vs {b}");
+        }
+        // Both ends interpolate the step's end points.
+        seg.eval_into(s.t(), &mut b);
+        assert!((b - s.y()).norm() < 1e-15);
+    }
+}
+
+/// Circle with run-time size.
+struct CircleDyn;
+
+impl OdeProblem<Dyn> for CircleDyn {
+    fn dim(&self) -> Dyn {
+        Dyn(2)
+    }
+    fn rhs(&mut self, _t: f64, y: &DVector<f64>, dy: &mut DVector<f64>) {
+        let g = 1.0 - y[0] * y[0] - y[1] * y[1];
+        dy[0] = -y[1] + y[0] * g;
+        dy[1] = y[0] + y[1] * g;
+    }
+}
+
+#[test]
+fn dynamic_size_solves_exactly_like_fixed_size() {
+    let options = Options::with_tol(1e-8, 1e-8);
+    let fixed = solve_ivp(
+        Method::DoPri5,
+        &mut Circle,
+        0.0,
+        exact(0.0),
+        5.0,
+        &options,
+        Output::Steps,
+        &mut [],
+    )
+    .unwrap();
+    let dynamic = solve_ivp(
+        Method::DoPri5,
+        &mut CircleDyn,
+        0.0,
+        DVector::from_column_slice(&[1.0, 0.0]),
+        5.0,
+        &options,
+        Output::Steps,
+        &mut [],
+    )
+    .unwrap();
+    assert_eq!(fixed.stats, dynamic.stats);
+    assert_eq!(fixed.t, dynamic.t);
+    for (a, b) in fixed.y.iter().zip(&dynamic.y) {
+        assert_eq!(a.as_slice(), b.as_slice());
+    }
 }
