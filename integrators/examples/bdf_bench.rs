@@ -37,7 +37,18 @@ fn solve<const N: usize, P: integrators::OdeProblem<Const<N>>>(
     )
     .expect("valid problem");
     while bdf.t() != spec.t_end {
-        bdf.step(problem).expect("solve succeeds");
+        let r = bdf.step(problem);
+        if std::env::var("BDF_TRACE").is_ok() {
+            eprintln!(
+                "t {:.6e} h {:.3e} k {} rej {:?} {:?}",
+                bdf.t(),
+                bdf.h_abs(),
+                bdf.order(),
+                bdf.rejections(),
+                r
+            );
+        }
+        r.expect("solve succeeds");
     }
     if std::env::var("BDF_VERBOSE").is_ok() {
         eprintln!(
@@ -45,6 +56,13 @@ fn solve<const N: usize, P: integrators::OdeProblem<Const<N>>>(
             spec.id,
             bdf.rejections()
         );
+        let rel: Vec<f64> = bdf
+            .y()
+            .iter()
+            .zip(&spec.reference)
+            .map(|(y, r)| (y - r) / r)
+            .collect();
+        eprintln!("  relative errors {rel:?}, order {}", bdf.order());
     }
     (*bdf.y(), *bdf.stats())
 }
@@ -81,10 +99,12 @@ fn bench<const N: usize, P: integrators::OdeProblem<Const<N>> + Clone>(
     }
     times.sort_by(|a, b| a.partial_cmp(b).unwrap());
     let median = times[reps / 2];
+    let fastest = times[0];
     println!(
-        "| {:<9} | {:>8.1} us | {:>5} | {:>3} | {:>6} | {:>4} | {:>4} | {:>6} | {:>5.2} | {} |",
+        "| {:<9} | {:>8.1} us | {:>8.1} us | {:>5} | {:>3} | {:>6} | {:>4} | {:>4} | {:>6} | {:>5.2} | {} |",
         spec.id,
         median * 1e6,
+        fastest * 1e6,
         stats.accepted_steps,
         stats.rejected_steps,
         stats.rhs_evals,
@@ -121,6 +141,15 @@ fn main() {
     if let Some(v) = env("BDF_ORDER1") {
         config.error_failures_before_order_one = v as usize;
     }
+    if let Some(v) = env("BDF_SHRINK") {
+        config.step_shrink_threshold = v;
+    }
+    if let Some(v) = env("BDF_ALWAYS") {
+        config.always_change_order = v != 0.0;
+    }
+    if let Some(v) = env("BDF_DECAY") {
+        config.newton_rate_decay = v;
+    }
     if env("BDF_PLAIN").is_some() {
         config.kappa = [0.0; 6];
     }
@@ -130,9 +159,9 @@ fn main() {
     let only = std::env::var("BDF_ONLY").ok();
     let run = |id: &str| only.as_deref().is_none_or(|o| o == id);
     println!(
-        "| problem | median | steps | rej | f evals | jac | LU | newton | digits | diffsol 0.19 BDF |"
+        "| problem | median | min | steps | rej | f evals | jac | LU | newton | digits | diffsol 0.19 BDF |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
     if run("rober") {
         bench(Robertson, &rober(), "198 us, 686 steps, mescd 6.6", &config);
     }

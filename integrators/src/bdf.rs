@@ -73,8 +73,12 @@ pub const NEWTON_MAX_ITER: usize = 4;
 pub const NEWTON_TOL_COEF: f64 = 0.03;
 
 /// The carried-over contraction-rate estimate decays by this factor per
-/// iteration (CVODE's `CRDOWN`).
-pub const NEWTON_RATE_DECAY: f64 = 0.3;
+/// iteration (CVODE's `CRDOWN` = 0.3), and the first Newton iteration converges
+/// when correction * min(1, rate) <= tol. With 1 the estimate never drops below
+/// 1, so the first iteration converges only if its correction itself is below
+/// tol (scipy and diffsol need two iterations to see a rate at all): measured
+/// here, CVODE's 0.3 saves ~10 % of f evaluations but loses ~0.3 digits.
+pub const NEWTON_RATE_DECAY: f64 = 1.0;
 
 /// Smallest step-reduction factor after an error-test failure (diffsol's
 /// `MIN_FACTOR` = 0.5; scipy uses 0.2). Gentle cuts measured better here: the
@@ -99,6 +103,11 @@ pub const STEP_CHANGE_THRESHOLD: f64 = 2.0;
 /// than digits with the NDF error estimates, so those are 1; raising the order
 /// keeps CVODE's relative caution BIAS3 / BIAS2 = 10 / 6.
 pub const ERROR_BIAS: [f64; 3] = [1.0, 1.0, 10.0 / 6.0];
+
+/// At an accepted step, the step is also cut when the chosen factor falls below
+/// this (diffsol's `MIN_THRESHOLD`): a step that barely passed, or needed many
+/// Newton iterations, is shortened before it fails.
+pub const STEP_SHRINK_THRESHOLD: f64 = 0.9;
 
 /// Step reduction after a Newton convergence failure with a fresh Jacobian
 /// (CVODE's `ETACF`).
@@ -150,6 +159,12 @@ pub struct BdfConfig {
     pub step_change_threshold: f64,
     /// See [`NEWTON_FAIL_FACTOR`].
     pub newton_fail_factor: f64,
+    /// See [`STEP_SHRINK_THRESHOLD`].
+    pub step_shrink_threshold: f64,
+    /// Change the order whenever k-1 or k+1 promises the larger step, even if
+    /// the step factor is inside the thresholds (diffsol); otherwise order and
+    /// step change together only past the thresholds (CVODE).
+    pub always_change_order: bool,
     /// See [`ERROR_BIAS`].
     pub error_bias: [f64; 3],
     /// See [`MAX_GAMMA_CHANGE`].
@@ -180,6 +195,8 @@ impl Default for BdfConfig {
             max_factor: MAX_FACTOR,
             step_change_threshold: STEP_CHANGE_THRESHOLD,
             newton_fail_factor: NEWTON_FAIL_FACTOR,
+            step_shrink_threshold: STEP_SHRINK_THRESHOLD,
+            always_change_order: true,
             error_bias: ERROR_BIAS,
             max_gamma_change: MAX_GAMMA_CHANGE,
             lu_refresh_steps: LU_REFRESH_STEPS,
@@ -864,18 +881,29 @@ where
         if !(error_m.is_finite() || error_norm.is_finite() || error_p.is_finite()) {
             return;
         }
-        let ratio = safety / self.settings.step_change_threshold;
-        let gains = |e: f64, q: usize| {
-            let mut bound = ratio;
-            for _ in 0..q {
-                bound *= ratio;
+        // Skip the powers unless something may change: without an order change,
+        // the step changes only if its factor safety * e_k^(-1/(k+1)) leaves
+        // [shrink threshold, threshold), i.e. e_k outside
+        // ((safety / threshold)^(k+1), (safety / shrink)^(k+1)].
+        if !self.settings.always_change_order {
+            let pow = |r: f64, q: usize| {
+                let mut p = r;
+                for _ in 0..q {
+                    p *= r;
+                }
+                p
+            };
+            let grow = |e: f64, q: usize| e <= pow(safety / self.settings.step_change_threshold, q);
+            let shrink = error_norm > pow(safety / self.settings.step_shrink_threshold, k);
+            if !(shrink
+                || grow(error_norm, k)
+                || (k > 1 && grow(error_m, k - 1))
+                || grow(error_p, k + 1))
+            {
+                return;
             }
-            e <= bound
-        };
-        if !(gains(error_norm, k) || (k > 1 && gains(error_m, k - 1)) || gains(error_p, k + 1)) {
-            return;
         }
-        let factor_of = |e: f64, q: usize| e.powf(-1.0 / (q as f64 + 1.0));
+        let factor_of = |e: f64, q: usize| step_factor(e, q);
         let fm = if k > 1 {
             factor_of(error_m, k - 1)
         } else {
@@ -892,8 +920,12 @@ where
             best = fp;
             new_order = k + 1;
         }
-        let factor = (safety * best).min(self.settings.max_factor);
-        if factor >= self.settings.step_change_threshold {
+        let factor = (safety * best).clamp(self.settings.min_factor, self.settings.max_factor);
+        let order_change = new_order != k && self.settings.always_change_order;
+        if order_change
+            || factor >= self.settings.step_change_threshold
+            || factor < self.settings.step_shrink_threshold
+        {
             self.order = new_order;
             self.rescale(factor);
         }
@@ -1033,8 +1065,7 @@ where
             }
             let safety = newton_safety(iterations, self.settings.newton_max_iter);
             let factor = if error_norm.is_finite() {
-                (safety * error_norm.powf(-1.0 / (self.order as f64 + 1.0)))
-                    .max(self.settings.min_factor)
+                (safety * step_factor(error_norm, self.order)).max(self.settings.min_factor)
             } else {
                 self.settings.min_factor
             };
@@ -1144,6 +1175,43 @@ where
     fn t_end(&self) -> Option<f64> {
         Some(self.t_end)
     }
+}
+
+/// The step-size factor e^(-1/(q+1)) of an order-q error estimate e >= 0.
+///
+/// Computed as 2^(-log2(e) / (q+1)) with short polynomials (relative error
+/// below 2e-5, far inside what step-size selection can use): libm's `pow` was
+/// a tenth of the run time on small systems. e = 0 gives infinity, e = inf or NaN 0.
+pub fn step_factor(e: f64, q: usize) -> f64 {
+    if e.is_nan() || e == f64::INFINITY {
+        return 0.0;
+    }
+    if e <= 0.0 {
+        return f64::INFINITY;
+    }
+    let bits = e.to_bits();
+    let biased = ((bits >> 52) & 0x7ff) as i64;
+    if biased == 0 {
+        // Subnormal: far below any tolerance; the caller clamps the factor.
+        return f64::INFINITY;
+    }
+    // e = m 2^x with m in [1, 2); log2(m) = 2/ln2 atanh(t), t = (m-1)/(m+1) < 1/3.
+    let m = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
+    let t = (m - 1.0) / (m + 1.0);
+    let t2 = t * t;
+    let atanh =
+        t * (1.0 + t2 * (1.0 / 3.0 + t2 * (1.0 / 5.0 + t2 * (1.0 / 7.0 + t2 * (1.0 / 9.0)))));
+    let log2 = (biased - 1023) as f64 + 2.0 * std::f64::consts::LOG2_E * atanh;
+    let y = (-log2 / (q as f64 + 1.0)).clamp(-1000.0, 1000.0);
+    // 2^y = 2^i 2^f with f in [0, 1): Taylor series of e^(f ln 2) to degree 7.
+    let i = y.floor();
+    let z = (y - i) * std::f64::consts::LN_2;
+    let p = 1.0
+        + z * (1.0
+            + z * (1.0 / 2.0
+                + z * (1.0 / 6.0
+                    + z * (1.0 / 24.0 + z * (1.0 / 120.0 + z * (1.0 / 720.0 + z / 5040.0))))));
+    p * f64::from_bits(((i as i64 + 1023) as u64) << 52)
 }
 
 /// scipy's step safety factor, smaller when Newton needed more iterations:

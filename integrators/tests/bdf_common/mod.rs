@@ -348,6 +348,7 @@ pub fn e5() -> Spec<4> {
             8.854814626268838e-23,
             0.0,
         ],
-        mescd: false,
+        // y1 lies 267 decades below atol: scored by mescd, see tests/bdf.rs.
+        mescd: true,
     }
 }

@@ -1,0 +1,471 @@
+//! Tests of the variable-order NDF/BDF stepper: the IVP test set at rtol = 1e-6
+//! against the vendored reference values, order of convergence at fixed step
+//! and order, dense output, failure paths, fixed-size and dynamic sizes.
+
+mod bdf_common;
+
+use bdf_common::*;
+use integrators::bdf::{BdfConfig, MAX_ORDER};
+use integrators::{Bdf, FailureKind, OdeProblem, Options, Stats, Stepper};
+use nalgebra::{Const, DMatrix, DVector, Dyn, OMatrix, OVector, SVector};
+
+/// Reference end values read from the vendored test-set file.
+fn json_reference(id: &str) -> Vec<f64> {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/ivp-test-set.json");
+    let text = std::fs::read_to_string(path).expect("vendored test set");
+    let json: serde_json::Value = serde_json::from_str(&text).expect("valid JSON");
+    let problem = json["problems"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["id"] == id)
+        .unwrap_or_else(|| panic!("{id} in the test set"));
+    problem["reference"]["y"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect()
+}
+
+/// Steps the stepper to `t_end`.
+fn run<const N: usize, P: OdeProblem<Const<N>>>(
+    problem: &mut P,
+    spec: &Spec<N>,
+    rtol: f64,
+) -> (SVector<f64, N>, Stats) {
+    let options = Options::with_tol(rtol, spec.atol);
+    let mut bdf = Bdf::new(
+        problem,
+        spec.t0,
+        SVector::from(spec.y0),
+        spec.t_end,
+        &options,
+    )
+    .unwrap();
+    while bdf.t() != spec.t_end {
+        bdf.step(problem)
+            .unwrap_or_else(|e| panic!("{}: {e} at t = {}", spec.id, bdf.t()));
+    }
+    (*bdf.y(), *bdf.stats())
+}
+
+/// Solves a test-set problem at rtol = 1e-6 and checks the digits against the JSON reference.
+fn check_digits<const N: usize, P: OdeProblem<Const<N>>>(
+    mut problem: P,
+    mut spec: Spec<N>,
+    floor: f64,
+) {
+    let reference = json_reference(spec.id);
+    assert_eq!(reference.len(), N);
+    spec.reference.copy_from_slice(&reference);
+    let rtol = 1e-6;
+    let (y, stats) = run(&mut problem, &spec, rtol);
+    let digits = spec.digits(y.as_slice(), rtol);
+    println!("{}: {digits:.2} digits, {stats:?}", spec.id);
+    assert!(digits >= floor, "{}: {digits:.2} digits < {floor}", spec.id);
+    assert!(
+        stats.lu_decompositions < stats.accepted_steps / 2,
+        "Newton matrices are reused"
+    );
+    assert!(
+        stats.jacobian_evals < stats.lu_decompositions,
+        "Jacobians are reused"
+    );
+}
+
+// Floors: the digits diffsol 0.19's BDF reaches at rtol = 1e-6 (integrators.md),
+// except the two Van der Pol problems, where this BDF falls short of diffsol
+// (4.54 and 4.85 digits against 5.0) and the floor is what it reaches, so that
+// a regression still fails. At one tolerance the end-point digits of a BDF move
+// by +-0.5 with any change of the step sequence; the mean over the five
+// problems and tolerance scales 1, 0.8, 0.6, 0.4 (rtol and atol scaled together)
+// of (our digits - diffsol's nominal digits) is -0.02.
+#[test]
+fn robertson_to_1e11() {
+    check_digits(Robertson, rober(), 6.6);
+}
+
+#[test]
+fn robertson_to_1e5() {
+    // No diffsol number for this span; the floor is what this code reaches (5.50)
+    // less 0.1 (the span ends in the middle of the y1 -> y3 transfer).
+    check_digits(Robertson, rober1e5(), 5.4);
+}
+
+#[test]
+fn van_der_pol_mu_1000() {
+    // Short of diffsol's 5.0: see the note on the floors.
+    check_digits(VanDerPol { mu: 1000.0 }, vdpolm(), 4.5);
+}
+
+#[test]
+fn van_der_pol_eps_1e_6() {
+    // Short of diffsol's 5.0: see the note on the floors.
+    check_digits(VanDerPolEps { eps: 1e-6 }, vdpol(), 4.8);
+}
+
+#[test]
+fn hires() {
+    check_digits(Hires, bdf_common::hires(), 5.1);
+}
+
+#[test]
+fn oregonator() {
+    check_digits(Oregonator, orego(), 4.6);
+}
+
+#[test]
+fn e5() {
+    // E5 has no diffsol number. Its end values are y1 = 1.2e-291, y2, y3 = 8.9e-23
+    // and y4 = 0 with atol = 1.7e-24: y1 lies 267 decades below atol, so no
+    // tolerance-controlled code resolves it relative to itself and the plain scd
+    // is meaningless. We score it by mescd (mixing scale atol/rtol = 1.7e-18, as
+    // for Robertson) and ask for 4 digits: y2, y3 sit 50x above atol, so their
+    // errors are rtol-controlled; this code reaches 6.08, and we ask for 5
+    // (one digit short of rtol, as a global error over ~1200 steps may be).
+    check_digits(E5, bdf_common::e5(), 5.0);
+}
+
+/// y1' = y2, y2' = -y1, y3' = -y3^2 with y = (sin t, cos t, 1/(2 + t)).
+#[derive(Clone)]
+struct Smooth;
+
+fn smooth_exact(t: f64) -> SVector<f64, 3> {
+    SVector::<f64, 3>::new(t.sin(), t.cos(), 1.0 / (2.0 + t))
+}
+
+impl OdeProblem<Const<3>> for Smooth {
+    fn dim(&self) -> Const<3> {
+        Const
+    }
+    fn rhs(&mut self, _t: f64, y: &OVector<f64, Const<3>>, dy: &mut OVector<f64, Const<3>>) {
+        dy[0] = y[1];
+        dy[1] = -y[0];
+        dy[2] = -y[2] * y[2];
+    }
+    fn jacobian(
+        &mut self,
+        _t: f64,
+        y: &OVector<f64, Const<3>>,
+        j: &mut OMatrix<f64, Const<3>, Const<3>>,
+    ) -> bool {
+        *j = OMatrix::<f64, Const<3>, Const<3>>::new(
+            0.0,
+            1.0,
+            0.0,
+            -1.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            -2.0 * y[2],
+        );
+        true
+    }
+}
+
+/// Least-squares slope of log(err) against log(h).
+fn slope(hs: &[f64], errs: &[f64]) -> f64 {
+    let xs: Vec<f64> = hs.iter().map(|h| h.ln()).collect();
+    let ys: Vec<f64> = errs.iter().map(|e| e.ln()).collect();
+    let n = xs.len() as f64;
+    let (mx, my) = (xs.iter().sum::<f64>() / n, ys.iter().sum::<f64>() / n);
+    let num: f64 = xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum();
+    let den: f64 = xs.iter().map(|x| (x - mx) * (x - mx)).sum();
+    num / den
+}
+
+/// Fixed step h and fixed order k from exact starting values: returns the max
+/// error at t_end = 2 and the max dense-output error at the step midpoints.
+fn fixed_step_errors(k: usize, h: f64) -> (f64, f64) {
+    let t_end = 2.0;
+    let mut problem = Smooth;
+    let config = BdfConfig {
+        fixed_order: Some(k),
+        fixed_step: Some(h),
+        ..Default::default()
+    };
+    let options = Options::with_tol(1e-13, 1e-13);
+    let mut bdf = Bdf::with_config(
+        &mut problem,
+        0.0,
+        smooth_exact(0.0),
+        t_end,
+        &options,
+        config,
+    )
+    .unwrap();
+    let history: Vec<_> = (0..=k).map(|j| smooth_exact(-(j as f64) * h)).collect();
+    bdf.set_history(h, &history).unwrap();
+    let mut dense_err: f64 = 0.0;
+    let mut out = SVector::<f64, 3>::zeros();
+    while bdf.t() < t_end {
+        bdf.step(&mut problem).unwrap();
+        assert_eq!(bdf.order(), k);
+        let mid = 0.5 * (bdf.t_prev() + bdf.t());
+        bdf.dense_into(mid, &mut out);
+        dense_err = dense_err.max((out - smooth_exact(mid)).amax());
+    }
+    assert_eq!(bdf.t(), t_end);
+    ((bdf.y() - smooth_exact(t_end)).amax(), dense_err)
+}
+
+#[test]
+fn order_of_convergence_at_fixed_step_for_each_order() {
+    for k in 1..=MAX_ORDER {
+        let hs = [0.1, 0.05, 0.025, 0.0125];
+        let (errs, dense): (Vec<f64>, Vec<f64>) =
+            hs.iter().map(|&h| fixed_step_errors(k, h)).unzip();
+        let p = slope(&hs, &errs);
+        let p_dense = slope(&hs, &dense);
+        println!(
+            "order {k}: errors {errs:?} slope {p:.2}, dense {dense:?} slope {p_dense:.2}",
+            errs = errs,
+            dense = dense
+        );
+        assert!((p - k as f64).abs() < 0.3, "order {k}: observed {p:.2}");
+        assert!(
+            p_dense > k as f64 - 0.3,
+            "dense output of order {k}: observed {p_dense:.2}"
+        );
+    }
+}
+
+#[test]
+fn dense_output_between_steps_and_power_form() {
+    let mut problem = Smooth;
+    let options = Options::with_tol(1e-8, 1e-8);
+    let mut bdf = Bdf::new(&mut problem, 0.0, smooth_exact(0.0), 10.0, &options).unwrap();
+    let mut out = SVector::<f64, 3>::zeros();
+    let mut worst: f64 = 0.0;
+    let mut max_order = 0;
+    while bdf.t() < 10.0 {
+        bdf.step(&mut problem).unwrap();
+        max_order = max_order.max(bdf.order());
+        let (a, b) = (bdf.t_prev(), bdf.t());
+        // Both ends are interpolated exactly.
+        bdf.dense_into(b, &mut out);
+        assert!((out - bdf.y()).amax() <= 1e-14);
+        let segment = bdf.dense_segment();
+        assert_eq!((segment.t_start, segment.t_end), (a, b));
+        for s in [0.1, 0.25, 0.5, 0.75, 0.9] {
+            let t = a + s * (b - a);
+            bdf.dense_into(t, &mut out);
+            worst = worst.max((out - smooth_exact(t)).amax());
+            let mut power = out;
+            segment.eval_into(t, &mut power);
+            assert!(
+                (power - out).amax() <= 1e-12 * (1.0 + out.amax()),
+                "power form at {t}"
+            );
+        }
+    }
+    assert!(max_order >= 3, "order selection climbs on a smooth problem");
+    // The global error at rtol = atol = 1e-8 is a few 1e-7 here; the interpolant
+    // between steps must be as good as the steps themselves.
+    let end_err = (bdf.y() - smooth_exact(10.0)).amax();
+    println!("dense error {worst:.2e}, end error {end_err:.2e}");
+    assert!(
+        worst < 1e-6 && worst < 10.0 * end_err.max(1e-8),
+        "dense error {worst:e}"
+    );
+}
+
+/// y' = y^2, y(0) = 1: y = 1 / (1 - t) blows up at t = 1.
+struct BlowUp;
+
+impl OdeProblem<Const<1>> for BlowUp {
+    fn dim(&self) -> Const<1> {
+        Const
+    }
+    fn rhs(&mut self, _t: f64, y: &OVector<f64, Const<1>>, dy: &mut OVector<f64, Const<1>>) {
+        dy[0] = y[0] * y[0];
+    }
+}
+
+#[test]
+fn blow_up_is_a_typed_error_near_t_1() {
+    let mut problem = BlowUp;
+    let options = Options::with_tol(1e-6, 1e-6);
+    let y0 = SVector::<f64, 1>::new(1.0);
+    let mut bdf = Bdf::new(&mut problem, 0.0, y0, 2.0, &options).unwrap();
+    let err = loop {
+        match bdf.step(&mut problem) {
+            Ok(()) => assert!(bdf.t() < 1.0, "stepped past the singularity to {}", bdf.t()),
+            Err(e) => break e,
+        }
+    };
+    println!("{err:?} at t = {} with y = {}", bdf.t(), bdf.y()[0]);
+    assert!(matches!(
+        err,
+        FailureKind::StepSizeTooSmall { .. } | FailureKind::NonFinite | FailureKind::NewtonFailure
+    ));
+    assert!(bdf.t() > 0.999 && bdf.t() < 1.0, "stopped at {}", bdf.t());
+    // The state up to there is finite and has followed the blow-up (y' = y^2 is
+    // unstable, so relative errors grow like 1/(1-t) near the end).
+    assert!(bdf.y()[0].is_finite() && bdf.y()[0] > 1e3);
+}
+
+#[test]
+fn too_many_steps_is_a_typed_error() {
+    let mut problem = VanDerPol { mu: 1000.0 };
+    let spec = vdpolm();
+    let options = Options {
+        max_steps: 50,
+        ..Options::with_tol(1e-6, 1e-6)
+    };
+    let mut bdf = Bdf::new(
+        &mut problem,
+        0.0,
+        SVector::from(spec.y0),
+        spec.t_end,
+        &options,
+    )
+    .unwrap();
+    let err = loop {
+        if let Err(e) = bdf.step(&mut problem) {
+            break e;
+        }
+    };
+    assert_eq!(err, FailureKind::TooManySteps { max_steps: 50 });
+    assert_eq!(bdf.stats().steps(), 50);
+}
+
+#[test]
+fn invalid_inputs_are_rejected() {
+    let mut problem = Smooth;
+    let y0 = smooth_exact(0.0);
+    let bad = |options: &Options, t_end: f64, config: BdfConfig| {
+        let mut p = Smooth;
+        matches!(
+            Bdf::with_config(&mut p, 0.0, y0, t_end, options, config),
+            Err(FailureKind::InvalidInput(_))
+        )
+    };
+    let ok = Options::default();
+    assert!(bad(&ok, 0.0, BdfConfig::default()));
+    assert!(bad(
+        &Options::with_tol(-1.0, 1e-6),
+        1.0,
+        BdfConfig::default()
+    ));
+    assert!(bad(
+        &ok,
+        1.0,
+        BdfConfig {
+            max_order: 6,
+            ..Default::default()
+        }
+    ));
+    assert!(bad(
+        &ok,
+        1.0,
+        BdfConfig {
+            fixed_step: Some(0.0),
+            ..Default::default()
+        }
+    ));
+    let mut nan = y0;
+    nan[0] = f64::NAN;
+    assert!(matches!(
+        Bdf::new(&mut problem, 0.0, nan, 1.0, &ok),
+        Err(FailureKind::InvalidInput(_))
+    ));
+}
+
+#[test]
+fn backward_in_time() {
+    let mut problem = Smooth;
+    let options = Options::with_tol(1e-8, 1e-8);
+    let mut bdf = Bdf::new(&mut problem, 2.0, smooth_exact(2.0), 0.0, &options).unwrap();
+    while bdf.t() != 0.0 {
+        bdf.step(&mut problem).unwrap();
+        assert!(bdf.t() < bdf.t_prev());
+    }
+    // Backward, y3' = -y3^2 amplifies errors by (y3(0) / y3(2))^2 = 4.
+    let err = (bdf.y() - smooth_exact(0.0)).amax();
+    assert!(err < 1e-6, "backward error {err:e}");
+}
+
+/// Robertson on the dynamic-size path, without an analytic Jacobian.
+struct RobertsonDyn {
+    analytic: bool,
+}
+
+impl OdeProblem<Dyn> for RobertsonDyn {
+    fn dim(&self) -> Dyn {
+        Dyn(3)
+    }
+    fn rhs(&mut self, t: f64, y: &DVector<f64>, dy: &mut DVector<f64>) {
+        let (ys, mut ds) = (
+            SVector::<f64, 3>::from_column_slice(y.as_slice()),
+            SVector::<f64, 3>::zeros(),
+        );
+        Robertson.rhs(t, &ys, &mut ds);
+        dy.copy_from_slice(ds.as_slice());
+    }
+    fn jacobian(&mut self, t: f64, y: &DVector<f64>, jac: &mut DMatrix<f64>) -> bool {
+        if !self.analytic {
+            return false;
+        }
+        let ys = SVector::<f64, 3>::from_column_slice(y.as_slice());
+        let mut j = OMatrix::<f64, Const<3>, Const<3>>::zeros();
+        Robertson.jacobian(t, &ys, &mut j);
+        jac.copy_from_slice(j.as_slice());
+        true
+    }
+}
+
+#[test]
+fn dynamic_size_matches_fixed_size_and_finite_differences_work() {
+    let spec = rober();
+    let rtol = 1e-6;
+    let (y_fixed, stats_fixed) = run(&mut Robertson, &spec, rtol);
+    let options = Options::with_tol(rtol, spec.atol);
+    for analytic in [true, false] {
+        let mut problem = RobertsonDyn { analytic };
+        let y0 = DVector::from_column_slice(&spec.y0);
+        let mut bdf = Bdf::new(&mut problem, spec.t0, y0, spec.t_end, &options).unwrap();
+        while bdf.t() != spec.t_end {
+            bdf.step(&mut problem).unwrap();
+        }
+        let stats = *bdf.stats();
+        if analytic {
+            // Same arithmetic on both paths.
+            assert_eq!(stats, stats_fixed);
+            assert_eq!(bdf.y().as_slice(), y_fixed.as_slice());
+        } else {
+            let digits = spec.digits(bdf.y().as_slice(), rtol);
+            // Other Jacobians change the Newton iterates and so the step sequence;
+            // the digits then move by the usual +-0.5 of a single tolerance.
+            assert!(
+                digits > 4.5,
+                "finite-difference Jacobian: {digits:.2} digits"
+            );
+            // f evaluations include the n = 3 per finite-difference Jacobian.
+            let newton_f = stats.rhs_evals - 3 * stats.jacobian_evals;
+            assert!(newton_f >= stats.accepted_steps + stats.rejected_steps);
+        }
+    }
+}
+
+#[test]
+fn step_factor_matches_powf() {
+    use integrators::bdf::step_factor;
+    for q in 1..=6 {
+        for &e in &[
+            1e-300, 1e-20, 3e-7, 0.01, 0.5, 0.999, 1.0, 1.7, 123.0, 1e10, 1e300,
+        ] {
+            let exact = f64::powf(e, -1.0 / (q as f64 + 1.0));
+            let approx = step_factor(e, q);
+            assert!(
+                (approx / exact - 1.0).abs() < 2e-5,
+                "e = {e}, q = {q}: {approx} vs {exact}"
+            );
+        }
+    }
+    assert_eq!(step_factor(0.0, 2), f64::INFINITY);
+    assert_eq!(step_factor(f64::INFINITY, 2), 0.0);
+    assert_eq!(step_factor(f64::NAN, 2), 0.0);
+}
