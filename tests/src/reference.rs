@@ -28,7 +28,7 @@
 //! joint sits at `joint_location_i` in the parent frame (the ground frame for
 //! segment 0).
 
-use nalgebra::{Cholesky, DMatrix, DVector, Rotation2, SMatrix, SVector, Vector2};
+use nalgebra::{DMatrix, DVector, Rotation2, SMatrix, SVector, Vector2};
 
 /// One rigid segment of a planar serial chain, and the revolute joint that
 /// attaches it to its parent.
@@ -272,9 +272,7 @@ impl<const N: usize> Chain<N> {
     ) -> SVector<f64, N> {
         let e = self.eom(q, u);
         let rhs = self.actuator_map * tau - e.coriolis - e.gravity;
-        Cholesky::new(e.mass_matrix)
-            .expect("mass matrix is positive definite")
-            .solve(&rhs)
+        solve_spd(&e.mass_matrix, &rhs).expect("mass matrix is positive definite")
     }
 
     /// Torques that hold the pose q still (u = 0, u' = 0): B tau = g(q).
@@ -544,4 +542,50 @@ pub fn smallest_eigenvalue<const N: usize>(m: &SMatrix<f64, N, N>) -> f64 {
     DMatrix::from_column_slice(N, N, m.as_slice())
         .symmetric_eigenvalues()
         .min()
+}
+
+/// Solves M x = b for a symmetric positive definite M by a plain Cholesky
+/// factorization (M = L L^T) on arrays; `None` if M is not positive definite.
+/// The same as nalgebra's `Cholesky`, but several times faster in unoptimized
+/// builds, which matters inside the RK4 loops of the debug test run.
+#[allow(clippy::needless_range_loop)] // index-heavy triangular algebra
+pub fn solve_spd<const N: usize>(
+    m: &SMatrix<f64, N, N>,
+    b: &SVector<f64, N>,
+) -> Option<SVector<f64, N>> {
+    let mut l = [[0.0; N]; N];
+    for i in 0..N {
+        for j in 0..=i {
+            let mut s = m[(i, j)];
+            for k in 0..j {
+                s -= l[i][k] * l[j][k];
+            }
+            if i == j {
+                if s <= 0.0 || s.is_nan() {
+                    return None;
+                }
+                l[i][i] = s.sqrt();
+            } else {
+                l[i][j] = s / l[j][j];
+            }
+        }
+    }
+    // Forward substitution L y = b, then back substitution L^T x = y.
+    let mut y = [0.0; N];
+    for i in 0..N {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= l[i][k] * y[k];
+        }
+        y[i] = s / l[i][i];
+    }
+    let mut x = [0.0; N];
+    for i in (0..N).rev() {
+        let mut s = y[i];
+        for k in i + 1..N {
+            s -= l[k][i] * x[k];
+        }
+        x[i] = s / l[i][i];
+    }
+    Some(SVector::from(x))
 }

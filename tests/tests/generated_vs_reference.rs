@@ -105,6 +105,32 @@ fn cross_check<const N: usize>(
         );
     }
 
+    // The one-call `state_terms` agrees with the separate functions (same
+    // generated expressions, so to round-off).
+    let t = model.state_terms(q, u);
+    prop_assert!(
+        rel_err(&t.eom.mass_matrix, &e.mass_matrix, 0.0) < 1e-14,
+        "state_terms M"
+    );
+    prop_assert!(
+        rel_err(&t.eom.coriolis, &e.coriolis, c_floor) < 1e-14,
+        "state_terms c"
+    );
+    prop_assert!(
+        rel_err(&t.eom.gravity, &e.gravity, g_floor) < 1e-14,
+        "state_terms g"
+    );
+    prop_assert!(rel_err(&t.com, &com, reach) < 1e-14, "state_terms com");
+    prop_assert!(
+        rel_err(&t.com_velocity, &v, reach * u.norm()) < 1e-14,
+        "state_terms com velocity"
+    );
+    prop_assert!(rel_err(&t.com_jacobian, &j, 0.0) < 1e-14, "state_terms J");
+    prop_assert!(
+        rel_err(&t.com_jdot_u, &a, reach * u.norm_squared()) < 1e-14,
+        "state_terms Jdot u"
+    );
+
     let bodies = model.body_states(q, u);
     let kin = chain.forward_kinematics(q, u, &SVector::zeros());
     prop_assert_eq!(bodies.len(), N);

@@ -180,6 +180,21 @@ proptest! {
     }
 }
 
+/// The lab's own case: the jumper released from the default squat without
+/// torques falls and whips its foot to about 200 rad/s; 32000 steps keep the
+/// drift below 1e-8 (measured with the reference: 1.4e-7 with 8000 steps).
+/// Too slow for the debug run: `cargo test --release -p cross-checks --test
+/// properties -- --ignored`.
+#[test]
+#[ignore = "slow in debug builds; run with --release -- --ignored"]
+fn jumper_conserves_energy_falling_from_the_default_pose() {
+    let model = jumper_gen::Model::default();
+    let q = Vector4::from(DEFAULT_POSE_DEG.map(f64::to_radians));
+    let drift = generated_energy_drift::<4, 8>(&model, q, Vector4::zeros(), 32_000);
+    println!("relative energy drift {drift:.2e}");
+    assert!(drift < MAX_DRIFT, "relative energy drift {drift:e}");
+}
+
 /// The energy check itself can fail: small errors in the generated terms
 /// (a 0.1 % error in g, the velocity terms off by 0.1 %) break it.
 #[test]

@@ -365,6 +365,21 @@ proptest! {
     }
 }
 
+proptest! {
+    /// The plain Cholesky solve agrees with nalgebra's on random SPD matrices
+    /// (A A^T + I) and refuses an indefinite one.
+    #[test]
+    fn solve_spd_matches_nalgebra(a in prop::array::uniform16(-2.0..2.0f64), b in prop::array::uniform4(-5.0..5.0f64)) {
+        let a = SMatrix::<f64, 4, 4>::from_row_slice(&a);
+        let m = a * a.transpose() + SMatrix::<f64, 4, 4>::identity();
+        let b = Vector4::from(b);
+        let x = reference::solve_spd(&m, &b).expect("SPD");
+        let x_ref = m.cholesky().unwrap().solve(&b);
+        prop_assert!(rel_err(&x, &x_ref) < 1e-12, "{x} vs {x_ref}");
+        prop_assert!(reference::solve_spd(&(-m), &b).is_none());
+    }
+}
+
 // ---------------------------------------------------------------------------
 // Energy conservation of the oracle's own dynamics under RK4.
 

@@ -17,6 +17,16 @@ pub struct Body {
     pub angular_velocity: f64,
 }
 
+/// The generated `StateTerms`: everything a simulation step needs in one call.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Terms<const N: usize> {
+    pub eom: reference::Eom<N>,
+    pub com: Vector2<f64>,
+    pub com_velocity: Vector2<f64>,
+    pub com_jacobian: SMatrix<f64, 2, N>,
+    pub com_jdot_u: Vector2<f64>,
+}
+
 /// The generated API of a model with N coordinates (and N actuators).
 pub trait Generated<const N: usize> {
     /// (M, c, g) of M u' + c + g = B tau.
@@ -30,6 +40,7 @@ pub trait Generated<const N: usize> {
     fn com_jdot_u(&self, q: &SVector<f64, N>, u: &SVector<f64, N>) -> Vector2<f64>;
     fn points(&self, q: &SVector<f64, N>) -> Vec<Vector2<f64>>;
     fn body_states(&self, q: &SVector<f64, N>, u: &SVector<f64, N>) -> Vec<Body>;
+    fn state_terms(&self, q: &SVector<f64, N>, u: &SVector<f64, N>) -> Terms<N>;
     /// (mass, central inertia) of each body from `Params`, model-file order.
     fn body_mass_inertia(&self) -> Vec<(f64, f64)>;
     /// Gravitational acceleration from `Params`.
@@ -99,6 +110,24 @@ macro_rules! impl_generated {
                         angular_velocity: b.angular_velocity,
                     })
                     .collect()
+            }
+            fn state_terms(
+                &self,
+                q: &nalgebra::SVector<f64, $n>,
+                u: &nalgebra::SVector<f64, $n>,
+            ) -> common::Terms<$n> {
+                let t = $($module)::+::Model::state_terms(self, q, u);
+                common::Terms {
+                    eom: cross_checks::reference::Eom {
+                        mass_matrix: t.eom.mass_matrix,
+                        coriolis: t.eom.coriolis,
+                        gravity: t.eom.gravity,
+                    },
+                    com: t.com,
+                    com_velocity: t.com_velocity,
+                    com_jacobian: t.com_jacobian,
+                    com_jdot_u: t.com_jdot_u,
+                }
             }
             fn body_mass_inertia(&self) -> Vec<(f64, f64)> {
                 let p = self.params();
