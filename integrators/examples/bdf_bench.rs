@@ -16,6 +16,12 @@ use nalgebra::{Const, SVector};
 mod problems;
 use problems::*;
 
+/// Diagnostics on stderr (read once: `getenv` per step would dominate the timing).
+static TRACE: std::sync::LazyLock<bool> =
+    std::sync::LazyLock::new(|| std::env::var("BDF_TRACE").is_ok());
+static VERBOSE: std::sync::LazyLock<bool> =
+    std::sync::LazyLock::new(|| std::env::var("BDF_VERBOSE").is_ok());
+
 fn solve<const N: usize, P: integrators::OdeProblem<Const<N>>>(
     problem: &mut P,
     spec: &Spec<N>,
@@ -38,7 +44,7 @@ fn solve<const N: usize, P: integrators::OdeProblem<Const<N>>>(
     .expect("valid problem");
     while bdf.t() != spec.t_end {
         let r = bdf.step(problem);
-        if std::env::var("BDF_TRACE").is_ok() {
+        if *TRACE {
             eprintln!(
                 "t {:.6e} h {:.3e} k {} rej {:?} {:?}",
                 bdf.t(),
@@ -50,7 +56,7 @@ fn solve<const N: usize, P: integrators::OdeProblem<Const<N>>>(
         }
         r.expect("solve succeeds");
     }
-    if std::env::var("BDF_VERBOSE").is_ok() {
+    if *VERBOSE {
         eprintln!(
             "{} rtol {rtol:e}: rejections (newton, error) = {:?}",
             spec.id,

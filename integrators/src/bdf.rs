@@ -123,6 +123,13 @@ pub const LU_REFRESH_STEPS: usize = 20;
 /// Re-evaluate the Jacobian at least every this many steps (CVODE's `MSBJ`).
 pub const JAC_REFRESH_STEPS: usize = 50;
 
+/// Systems up to this size keep the explicit inverse of the Newton matrix
+/// (computed from its LU factors, n^3 flops per factorization) so that each
+/// Newton iteration is one matrix-vector product instead of two dependent
+/// triangular solves: the solves are latency-bound chains for small n, and
+/// factorizations are ~15x rarer than iterations here.
+pub const SMALL_INVERSE_MAX: usize = 8;
+
 /// Give up after this many Newton convergence failures in one step (CVODE's `MXNCF`).
 pub const MAX_NEWTON_FAILURES: usize = 10;
 
@@ -491,6 +498,9 @@ where
     work_f: OVector<f64, D>,
     jac: OMatrix<f64, D, D>,
     lu: OMatrix<f64, D, D>,
+    /// (I - c_lu J)^-1 for systems of size <= SMALL_INVERSE_MAX.
+    inverse: OMatrix<f64, D, D>,
+    use_inverse: bool,
     piv: OVector<usize, D>,
     /// c = h / alpha_k of the current factorization.
     c_lu: f64,
@@ -604,6 +614,8 @@ where
             work_f: zeros(),
             jac: OMatrix::<f64, D, D>::zeros_generic(nrows, nrows),
             lu: OMatrix::<f64, D, D>::zeros_generic(nrows, nrows),
+            inverse: OMatrix::<f64, D, D>::zeros_generic(nrows, nrows),
+            use_inverse: y0.len() <= SMALL_INVERSE_MAX,
             piv: OVector::<usize, D>::from_element_generic(nrows, U1, 0),
             c_lu: 0.0,
             lu_valid: false,
@@ -715,6 +727,15 @@ where
         self.c_lu = c;
         self.newton_rate = 1.0;
         self.lu_valid = lu_factor(&mut self.lu, &mut self.piv);
+        if self.lu_valid && self.use_inverse {
+            let n = self.lu.nrows();
+            for j in 0..n {
+                self.work_y.fill(0.0);
+                self.work_y[j] = 1.0;
+                lu_solve(&self.lu, &self.piv, &mut self.work_y);
+                self.inverse.set_column(j, &self.work_y);
+            }
+        }
         self.lu_valid
     }
 
@@ -747,10 +768,25 @@ where
                 &self.f
             };
             // dy = (I - c_lu J)^-1 (c f - psi - d) * correction
-            for i in 0..self.dy.len() {
-                self.dy[i] = c * f[i] - self.psi[i] - self.d[i];
+            if self.use_inverse {
+                let n = self.dy.len();
+                let (inv, r, dy) = (self.inverse.as_slice(), &mut self.work_f, &mut self.dy);
+                for i in 0..n {
+                    r[i] = c * f[i] - self.psi[i] - self.d[i];
+                }
+                dy.fill(0.0);
+                for j in 0..n {
+                    let rj = r[j];
+                    for i in 0..n {
+                        dy[i] += inv[i + j * n] * rj;
+                    }
+                }
+            } else {
+                for i in 0..self.dy.len() {
+                    self.dy[i] = c * f[i] - self.psi[i] - self.d[i];
+                }
+                lu_solve(&self.lu, &self.piv, &mut self.dy);
             }
-            lu_solve(&self.lu, &self.piv, &mut self.dy);
             if correction != 1.0 {
                 self.dy *= correction;
             }
@@ -861,7 +897,7 @@ where
         let k = self.order;
         let ec = &self.coef.error_const;
         let max_order = self.settings.max_order;
-        // Weights from y_new (= D[0] now), as for the error test.
+        // Weights from y_n (= D[0] now), as for the error test.
         let error_m = if k > 1 && self.settings.fixed_order.is_none() {
             ec[k - 1] * wrms(&self.diff[k], &self.scale)
         } else {
@@ -872,56 +908,36 @@ where
         } else {
             f64::INFINITY
         };
-        // Skip the powers unless some order could gain the threshold: the step
-        // factor of order q is safety * e_q^(-1/(q+1)) >= threshold
-        // iff e_q <= (safety / threshold)^(q+1).
         let bias = self.settings.error_bias;
-        let (error_m, error_norm, error_p) =
-            (bias[0] * error_m, bias[1] * error_norm, bias[2] * error_p);
-        if !(error_m.is_finite() || error_norm.is_finite() || error_p.is_finite()) {
+        let errors = [bias[0] * error_m, bias[1] * error_norm, bias[2] * error_p];
+        // The order with the largest factor e_q^(-1/(q+1)), compared without
+        // roots: order a beats order b iff e_a^(b+1) < e_b^(a+1).
+        let beats = |ea: f64, qa: usize, eb: f64, qb: usize| ipow(ea, qb + 1) < ipow(eb, qa + 1);
+        let mut new_order = k;
+        if k > 1 && beats(errors[0], k - 1, errors[1], k) {
+            new_order = k - 1;
+        }
+        let e_best = errors[new_order + 1 - k];
+        if k < max_order && beats(errors[2], k + 1, e_best, new_order) {
+            new_order = k + 1;
+        }
+        let e_new = errors[new_order + 1 - k];
+        if !e_new.is_finite() {
             return;
         }
-        // Skip the powers unless something may change: without an order change,
-        // the step changes only if its factor safety * e_k^(-1/(k+1)) leaves
-        // [shrink threshold, threshold), i.e. e_k outside
-        // ((safety / threshold)^(k+1), (safety / shrink)^(k+1)].
-        if !self.settings.always_change_order {
-            let pow = |r: f64, q: usize| {
-                let mut p = r;
-                for _ in 0..q {
-                    p *= r;
-                }
-                p
-            };
-            let grow = |e: f64, q: usize| e <= pow(safety / self.settings.step_change_threshold, q);
-            let shrink = error_norm > pow(safety / self.settings.step_shrink_threshold, k);
-            if !(shrink
-                || grow(error_norm, k)
-                || (k > 1 && grow(error_m, k - 1))
-                || grow(error_p, k + 1))
-            {
+        let order_change = new_order != k && self.settings.always_change_order;
+        if !order_change {
+            // The step changes only if safety * e^(-1/(q+1)) leaves
+            // [shrink threshold, threshold), i.e. e outside
+            // ((safety / threshold)^(q+1), (safety / shrink)^(q+1)].
+            let grow = e_new <= ipow(safety / self.settings.step_change_threshold, new_order + 1);
+            let shrink = e_new > ipow(safety / self.settings.step_shrink_threshold, new_order + 1);
+            if !(grow || shrink) {
                 return;
             }
         }
-        let factor_of = |e: f64, q: usize| step_factor(e, q);
-        let fm = if k > 1 {
-            factor_of(error_m, k - 1)
-        } else {
-            0.0
-        };
-        let f0 = factor_of(error_norm, k);
-        let fp = factor_of(error_p, k + 1);
-        let (mut best, mut new_order) = (f0, k);
-        if fm > best {
-            best = fm;
-            new_order = k - 1;
-        }
-        if fp > best {
-            best = fp;
-            new_order = k + 1;
-        }
-        let factor = (safety * best).clamp(self.settings.min_factor, self.settings.max_factor);
-        let order_change = new_order != k && self.settings.always_change_order;
+        let factor = (safety * step_factor(e_new, new_order))
+            .clamp(self.settings.min_factor, self.settings.max_factor);
         if order_change
             || factor >= self.settings.step_change_threshold
             || factor < self.settings.step_shrink_threshold
@@ -930,6 +946,16 @@ where
             self.rescale(factor);
         }
     }
+}
+
+/// x^n by repeated multiplication (n <= 7 here).
+#[inline]
+fn ipow(x: f64, n: usize) -> f64 {
+    let mut p = x;
+    for _ in 1..n {
+        p *= x;
+    }
+    p
 }
 
 fn validate<D: Dim>(
