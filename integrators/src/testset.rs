@@ -293,32 +293,35 @@ impl OdeProblem<Const<8>> for Hires {
         jac: &mut OMatrix<f64, Const<8>, Const<8>>,
     ) -> bool {
         use hires_k::*;
-        jac.fill(0.0);
-        jac[(0, 0)] = -K1;
-        jac[(0, 1)] = K2;
-        jac[(0, 2)] = K6;
-        jac[(1, 0)] = K1;
-        jac[(1, 1)] = -(K2 + K3);
-        jac[(2, 2)] = -(K6 + K1);
-        jac[(2, 3)] = K2;
-        jac[(2, 4)] = K5;
-        jac[(3, 1)] = K3;
-        jac[(3, 2)] = K1;
-        jac[(3, 3)] = -(K4 + K2);
-        jac[(4, 4)] = -(K5 + K1);
-        jac[(4, 5)] = K2;
-        jac[(4, 6)] = K2;
-        jac[(5, 3)] = K8;
-        jac[(5, 4)] = K1;
-        jac[(5, 5)] = -K7 * y[7] - K2;
-        jac[(5, 6)] = K8;
-        jac[(5, 7)] = -K7 * y[5];
-        jac[(6, 5)] = K7 * y[7];
-        jac[(6, 6)] = -(K2 + K8 + K9);
-        jac[(6, 7)] = K7 * y[5];
-        for j in 0..8 {
-            jac[(7, j)] = -jac[(6, j)];
+        // Built column-major in a local array and copied once: cheaper than 64
+        // checked element writes (the Jacobian is evaluated at almost every step).
+        let mut m = [0.0f64; 64];
+        let mut set = |i: usize, j: usize, v: f64| m[j * 8 + i] = v;
+        set(0, 0, -K1);
+        set(0, 1, K2);
+        set(0, 2, K6);
+        set(1, 0, K1);
+        set(1, 1, -(K2 + K3));
+        set(2, 2, -(K6 + K1));
+        set(2, 3, K2);
+        set(2, 4, K5);
+        set(3, 1, K3);
+        set(3, 2, K1);
+        set(3, 3, -(K4 + K2));
+        set(4, 4, -(K5 + K1));
+        set(4, 5, K2);
+        set(4, 6, K2);
+        set(5, 3, K8);
+        set(5, 4, K1);
+        set(5, 5, -K7 * y[7] - K2);
+        set(5, 6, K8);
+        set(5, 7, -K7 * y[5]);
+        // Rows 6 and 7 (y8' = -y7').
+        for (j, v) in [(5, K7 * y[7]), (6, -(K2 + K8 + K9)), (7, K7 * y[5])] {
+            set(6, j, v);
+            set(7, j, -v);
         }
+        jac.copy_from_slice(&m);
         true
     }
 }
