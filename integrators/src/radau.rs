@@ -88,8 +88,8 @@ const TI32: f64 = 2.571_926_949_855_605_429_2;
 const TI33: f64 = -0.596_039_204_828_224_924_97;
 
 /// Tolerance transformation (radau5.f, EXPM = 2/3): the code works with
-/// rtol' = 0.1 rtol^(2/3) and atol' = rtol' atol / rtol, because the local error
-/// of the order-5 method behaves like rtol^(2/3) of the requested global one.
+/// rtol' = 0.1 rtol^(2/3) and atol' = rtol' atol / rtol, chosen so that the
+/// global error at t_end comes out roughly proportional to the requested rtol.
 const TOL_EXPONENT: f64 = 2.0 / 3.0;
 const TOL_FACTOR: f64 = 0.1;
 
@@ -112,8 +112,8 @@ const MAX_SINGULAR: usize = 5;
 /// Non-finite Newton iterates tolerated in a row (not in RADAU5, which has no NaN
 /// check): each halves the step; after this many the solve stops with `NonFinite`.
 const MAX_NONFINITE: usize = 10;
-/// Exponent of the faccon update at the start of each Newton iteration (radau5.f:
-/// FACCON = MAX(FACCON, UROUND)**0.8), the memory of the last contraction rate.
+/// Exponent of the faccon update before each step's Newton iteration (radau5.f:
+/// FACCON = MAX(FACCON, UROUND)**0.8), the damped memory of the last contraction rate.
 const FACCON_EXPONENT: f64 = 0.8;
 /// Lower bound of the error memory in Gustafsson's controller (radau5.f: ERRACC = MAX(1e-2, ERR)).
 const ERRACC_FLOOR: f64 = 1e-2;
@@ -122,6 +122,8 @@ const FNEWT_MAX: f64 = 0.03;
 /// Margin for stretching the first step to the end of the span
 /// (radau5.f: IF ((X+H*1.0001-XEND)*POSNEG >= 0) take the step exactly to XEND).
 const LAST_STEP_MARGIN: f64 = 1.0001;
+/// The step is too small when H * this <= |t| * uround (radau5.f: 0.1D0*ABS(H) <= ABS(X)*UROUND).
+const MIN_STEP_FACTOR: f64 = 0.1;
 
 /// Tuning constants of Radau5, named after and defaulted to radau5.f's WORK/IWORK entries.
 #[derive(Debug, Clone, PartialEq)]
@@ -693,7 +695,7 @@ where
                 max_steps: self.max_steps,
             });
         }
-        if 0.1 * self.h.abs() <= self.t.abs() * self.config.uround || self.h == 0.0 {
+        if MIN_STEP_FACTOR * self.h.abs() <= self.t.abs() * self.config.uround || self.h == 0.0 {
             return Err(if self.nonfinite > 0 {
                 FailureKind::NonFinite
             } else {
