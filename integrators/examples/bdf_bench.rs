@@ -12,9 +12,7 @@ use integrators::bdf::BdfConfig;
 use integrators::{Bdf, Options, Stats, Stepper};
 use nalgebra::{Const, SVector};
 
-#[path = "../tests/bdf_common/mod.rs"]
-mod problems;
-use problems::*;
+use integrators::testset::{self, Spec};
 
 /// Diagnostics on stderr (read once: `getenv` per step would dominate the timing).
 static TRACE: std::sync::LazyLock<bool> =
@@ -74,17 +72,17 @@ fn solve<const N: usize, P: integrators::OdeProblem<Const<N>>>(
 }
 
 fn bench<const N: usize, P: integrators::OdeProblem<Const<N>> + Clone>(
-    problem: P,
-    spec: &Spec<N>,
+    (problem, spec_value): (P, Spec<N>),
     diffsol: &str,
     config: &BdfConfig,
 ) {
+    let spec = &spec_value;
     let rtol = std::env::var("BDF_RTOL")
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(1e-6);
     let (y, stats) = solve(&mut problem.clone(), spec, rtol, config);
-    let digits = spec.digits(y.as_slice(), rtol);
+    let digits = spec.digits(y.as_slice(), rtol, spec.atol);
     // Repeat for about 0.3 s, at least 11 times.
     let start = Instant::now();
     let mut one = problem.clone();
@@ -169,34 +167,24 @@ fn main() {
     );
     println!("|---|---|---|---|---|---|---|---|---|---|---|");
     if run("rober") {
-        bench(Robertson, &rober(), "198 us, 686 steps, mescd 6.6", &config);
+        bench(testset::rober(), "198 us, 686 steps, mescd 6.6", &config);
     }
     if run("rober1e5") {
-        bench(Robertson, &rober1e5(), "-", &config);
+        bench(testset::rober1e5(), "-", &config);
     }
     if run("vdpolm") {
-        bench(
-            VanDerPol { mu: 1000.0 },
-            &vdpolm(),
-            "262 us, 875 steps, scd 5.0",
-            &config,
-        );
+        bench(testset::vdpolm(), "262 us, 875 steps, scd 5.0", &config);
     }
     if run("vdpol") {
-        bench(
-            VanDerPolEps { eps: 1e-6 },
-            &vdpol(),
-            "354 us, scd 5.0",
-            &config,
-        );
+        bench(testset::vdpol(), "354 us, scd 5.0", &config);
     }
     if run("hires") {
-        bench(Hires, &hires(), "232 us, 371 steps, scd 5.1", &config);
+        bench(testset::hires(), "232 us, 371 steps, scd 5.1", &config);
     }
     if run("orego") {
-        bench(Oregonator, &orego(), "533 us, scd 4.6", &config);
+        bench(testset::orego(), "533 us, scd 4.6", &config);
     }
     if run("e5") {
-        bench(E5, &e5(), "-", &config);
+        bench(testset::e5(), "-", &config);
     }
 }

@@ -2,10 +2,8 @@
 //! against the vendored reference values, order of convergence at fixed step
 //! and order, dense output, failure paths, fixed-size and dynamic sizes.
 
-mod bdf_common;
-
-use bdf_common::*;
 use integrators::bdf::{BdfConfig, MAX_ORDER};
+use integrators::testset::{self, Robertson, Spec};
 use integrators::{Bdf, FailureKind, OdeProblem, Options, Stats, Stepper};
 use nalgebra::{Const, DMatrix, DVector, Dyn, OMatrix, OVector, SVector};
 
@@ -52,8 +50,7 @@ fn run<const N: usize, P: OdeProblem<Const<N>>>(
 
 /// Solves a test-set problem at rtol = 1e-6 and checks the digits against the JSON reference.
 fn check_digits<const N: usize, P: OdeProblem<Const<N>>>(
-    mut problem: P,
-    mut spec: Spec<N>,
+    (mut problem, mut spec): (P, Spec<N>),
     floor: f64,
 ) {
     let reference = json_reference(spec.id);
@@ -61,7 +58,7 @@ fn check_digits<const N: usize, P: OdeProblem<Const<N>>>(
     spec.reference.copy_from_slice(&reference);
     let rtol = 1e-6;
     let (y, stats) = run(&mut problem, &spec, rtol);
-    let digits = spec.digits(y.as_slice(), rtol);
+    let digits = spec.digits(y.as_slice(), rtol, spec.atol);
     println!("{}: {digits:.2} digits, {stats:?}", spec.id);
     assert!(digits >= floor, "{}: {digits:.2} digits < {floor}", spec.id);
     assert!(
@@ -83,36 +80,36 @@ fn check_digits<const N: usize, P: OdeProblem<Const<N>>>(
 // of (our digits - diffsol's nominal digits) is -0.02.
 #[test]
 fn robertson_to_1e11() {
-    check_digits(Robertson, rober(), 6.6);
+    check_digits(testset::rober(), 6.6);
 }
 
 #[test]
 fn robertson_to_1e5() {
     // No diffsol number for this span; the floor is what this code reaches (5.50)
     // less 0.1 (the span ends in the middle of the y1 -> y3 transfer).
-    check_digits(Robertson, rober1e5(), 5.4);
+    check_digits(testset::rober1e5(), 5.4);
 }
 
 #[test]
 fn van_der_pol_mu_1000() {
     // Short of diffsol's 5.0: see the note on the floors.
-    check_digits(VanDerPol { mu: 1000.0 }, vdpolm(), 4.5);
+    check_digits(testset::vdpolm(), 4.5);
 }
 
 #[test]
 fn van_der_pol_eps_1e_6() {
     // Short of diffsol's 5.0: see the note on the floors.
-    check_digits(VanDerPolEps { eps: 1e-6 }, vdpol(), 4.8);
+    check_digits(testset::vdpol(), 4.8);
 }
 
 #[test]
 fn hires() {
-    check_digits(Hires, bdf_common::hires(), 5.1);
+    check_digits(testset::hires(), 5.1);
 }
 
 #[test]
 fn oregonator() {
-    check_digits(Oregonator, orego(), 4.6);
+    check_digits(testset::orego(), 4.6);
 }
 
 #[test]
@@ -124,7 +121,7 @@ fn e5() {
     // for Robertson) and ask for 4 digits: y2, y3 sit 50x above atol, so their
     // errors are rtol-controlled; this code reaches 6.08, and we ask for 5
     // (one digit short of rtol, as a global error over ~1200 steps may be).
-    check_digits(E5, bdf_common::e5(), 5.0);
+    check_digits(testset::e5(), 5.0);
 }
 
 /// y1' = y2, y2' = -y1, y3' = -y3^2 with y = (sin t, cos t, 1/(2 + t)).
@@ -309,8 +306,7 @@ fn blow_up_is_a_typed_error_near_t_1() {
 
 #[test]
 fn too_many_steps_is_a_typed_error() {
-    let mut problem = VanDerPol { mu: 1000.0 };
-    let spec = vdpolm();
+    let (mut problem, spec) = testset::vdpolm();
     let options = Options {
         max_steps: 50,
         ..Options::with_tol(1e-6, 1e-6)
@@ -419,7 +415,7 @@ impl OdeProblem<Dyn> for RobertsonDyn {
 
 #[test]
 fn dynamic_size_matches_fixed_size_and_finite_differences_work() {
-    let spec = rober();
+    let (_, spec) = testset::rober();
     let rtol = 1e-6;
     let (y_fixed, stats_fixed) = run(&mut Robertson, &spec, rtol);
     let options = Options::with_tol(rtol, spec.atol);
@@ -436,7 +432,7 @@ fn dynamic_size_matches_fixed_size_and_finite_differences_work() {
             assert_eq!(stats, stats_fixed);
             assert_eq!(bdf.y().as_slice(), y_fixed.as_slice());
         } else {
-            let digits = spec.digits(bdf.y().as_slice(), rtol);
+            let digits = spec.digits(bdf.y().as_slice(), rtol, spec.atol);
             // Other Jacobians change the Newton iterates and so the step sequence;
             // the digits then move by the usual +-0.5 of a single tolerance.
             assert!(
@@ -468,4 +464,56 @@ fn step_factor_matches_powf() {
     assert_eq!(step_factor(0.0, 2), f64::INFINITY);
     assert_eq!(step_factor(f64::INFINITY, 2), 0.0);
     assert_eq!(step_factor(f64::NAN, 2), 0.0);
+}
+
+#[test]
+fn blow_up_through_the_driver_carries_the_partial_solution() {
+    let mut problem = BlowUp;
+    let options = Options::with_tol(1e-6, 1e-6);
+    let y0 = SVector::<f64, 1>::new(1.0);
+    let bdf = Bdf::new(&mut problem, 0.0, y0, 2.0, &options).unwrap();
+    let err = integrators::ivp::solve(bdf, &mut problem, integrators::Output::Steps, &mut [])
+        .expect_err("y = 1/(1-t) cannot be integrated past t = 1");
+    println!("{err}");
+    assert!(err.t > 0.999 && err.t < 1.0, "failed at {}", err.t);
+    let partial = &err.partial;
+    assert_eq!(*partial.t.last().unwrap(), err.t);
+    assert!(partial.t.windows(2).all(|w| w[0] < w[1]));
+    // Where the solution is still moderate, it is accurate (y' = y^2 amplifies
+    // errors like 1/(1-t)^2, so only the first half is held to 5e-5).
+    for (t, y) in partial.t.iter().zip(&partial.y) {
+        if *t < 0.5 {
+            let exact = 1.0 / (1.0 - t);
+            assert!(
+                (y[0] / exact - 1.0).abs() < 5e-5,
+                "y({t}) = {} vs {exact}",
+                y[0]
+            );
+        }
+    }
+}
+
+#[test]
+fn solve_ivp_with_dense_output() {
+    let (mut problem, spec) = testset::hires();
+    let options = Options::with_tol(1e-6, spec.atol);
+    let solution = integrators::solve_ivp(
+        integrators::Method::Bdf,
+        &mut problem,
+        spec.t0,
+        spec.y0_vector(),
+        spec.t_end,
+        &options,
+        integrators::Output::Dense,
+        &mut [],
+    )
+    .unwrap();
+    let (t, y) = solution.last().unwrap();
+    assert_eq!(t, spec.t_end);
+    assert!(spec.digits(y.as_slice(), 1e-6, spec.atol) >= 5.1);
+    // The stored power-form segments reproduce the steps at both ends.
+    for (i, seg) in solution.dense.iter().enumerate() {
+        let at_end = solution.sample(seg.t_end).unwrap();
+        assert!((at_end - solution.y[i + 1]).amax() <= 1e-12);
+    }
 }
