@@ -28,6 +28,11 @@
 //! NACCPT, and `accepted_steps + rejected_steps` = NSTEP (all computed steps,
 //! including Newton failures). RADAU5's own NREJCT (error-test rejections after
 //! the first accepted step) is [`Radau5::error_test_rejections`].
+//!
+//! With `Options::h0 = None` the first step is RADAU5's default 1e-6
+//! ([`RadauConfig::default_h0`]) rather than the Hairer-Norsett-Wanner estimate:
+//! the step control adapts within a few steps, and this reproduces the Fortran
+//! code's counts (Robertson to 1e11 at rtol 1e-6: 208 steps, 1495 f evaluations).
 
 // The coefficients are given to radau5.f's 20 digits, more than f64 holds.
 #![allow(clippy::excessive_precision)]
