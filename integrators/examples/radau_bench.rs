@@ -6,6 +6,12 @@
 //! over many repetitions, the work counters and the digits at t_end, next to Hairer's
 //! RADAU5 numbers measured on this machine (`shared/reference/integrators.md`).
 //! Optional arguments: rtol (default 1e-6) and a problem id to run only that one.
+//!
+//! The counts reproduce the Fortran RADAU5's exactly (same h0 = 1e-6, same
+//! controller). Times depend on the machine's load, which is printed: on the shared
+//! 2-core machine with a load average of 4-6 the minimum over repetitions is the
+//! better estimate of the uncontended time. `RADAU_BENCH_REPS=1` with
+//! `valgrind --tool=callgrind` gives load-independent instruction counts.
 
 use std::time::Instant;
 
@@ -138,7 +144,14 @@ fn main() {
         .nth(1)
         .and_then(|a| a.parse().ok())
         .unwrap_or(1e-6);
-    println!("rtol = {rtol:e}, atol as suggested by the test set (scaled with rtol)");
+    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    println!(
+        "rtol = {rtol:e}, atol as suggested by the test set (scaled with rtol); load average {}",
+        load.split_whitespace()
+            .take(3)
+            .collect::<Vec<_>>()
+            .join(" ")
+    );
     println!(
         "| problem | method | median time | min time | accepted | computed (NSTEP) | NREJCT | f evals | Jacobians | LUs | digits | Fortran RADAU5 at 1e-6 |"
     );
