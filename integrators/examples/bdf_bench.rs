@@ -154,6 +154,9 @@ fn main() {
     if let Some(v) = env("BDF_DECAY") {
         config.newton_rate_decay = v;
     }
+    if let Some(v) = env("BDF_DROP") {
+        config.order_drop_on_failure = v != 0.0;
+    }
     if env("BDF_PLAIN").is_some() {
         config.kappa = [0.0; 6];
     }

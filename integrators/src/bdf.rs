@@ -12,28 +12,37 @@
 //! grid by `D <- (R U)^T D` ([`compute_r`], [`change_d`]). We chose this over
 //! CVODE's Nordsieck form because
 //!
-//! * the NDFs (kappa = -0.1850, -1/9, -0.0823, -0.0415, 0) are about 20 % more
-//!   accurate than the BDFs at orders 1-4 for the same step (Shampine &
-//!   Reichelt, Table 1) with nearly the same stability, so fewer steps for the
-//!   same digits;
-//! * the predictor, the Newton residual, the error estimate `C_k+1 * d` and the
+//! * the NDFs (kappa = -0.1850, -1/9, -0.0823, -0.0415, 0) take about 12-26 %
+//!   longer steps than the BDFs at orders 1-4 for the same accuracy, at a small
+//!   loss of stability angle (Shampine & Reichelt, Table 1); CVODE has no NDFs;
+//! * the predictor, the Newton residual, the error estimate `C_k * d` and the
 //!   estimates for orders k-1 and k+1 are all read directly from `D`, with no
-//!   extra vector (CVODE keeps a saved correction for the order-raise
-//!   estimate); the dense output is the same polynomial;
-//! * the fixed-leading-coefficient Nordsieck form has the same cost per step,
-//!   but its step-change rescaling is only stable for modest ratios, which is
-//!   why CVODE restricts changes; the difference array handles any ratio.
+//!   extra vector (CVODE saves a correction for the order-raise estimate); the
+//!   dense output is the same polynomial;
+//! * both forms are quasi-constant-step (the Nordsieck array is rescaled by
+//!   eta^j, the difference array by R U), so the cost per step is alike and the
+//!   choice is about the formulas and the clarity of the bookkeeping.
 //!
 //! On top of scipy's design come CVODE's economies (Hindmarsh et al., "SUNDIALS",
 //! ACM TOMS 31, 2005; `cvode.c`): the Newton matrix `I - c J` (c = h / alpha_k)
 //! is refactored only when c has moved by more than 30 % since the last
 //! factorization or every 20 steps (a stale factorization is corrected by the
 //! factor 2 / (1 + c / c_lu)); J is re-evaluated only after a convergence failure
-//! with a stale J or every 50 steps; the Newton iteration converges on the
-//! first iteration when the carried-over contraction rate allows it; and a step
-//! change (and order change) is made only when it gains at least 1.5x.
+//! with a stale J, or at a refactorization 50 steps after the last J. The
+//! simplified Newton iteration takes at most 4 iterations with scipy's
+//! rate-based convergence and divergence tests. Step and order follow diffsol's
+//! BDF rules (itself a port of scipy's): after order+1 steps at one step size,
+//! the best of orders k-1, k, k+1 is taken, the step changes only if the factor
+//! leaves [0.9, 2) or the order changes, and factors are clamped to [0.5, 2.1].
 //!
-//! Dense output on `[t_prev, t]` is the interpolating polynomial held by `D`.
+//! For systems of up to [`SMALL_INVERSE_MAX`] states the inverse of the Newton
+//! matrix is formed from its LU factors, so a Newton iteration is one
+//! matrix-vector product; everything is preallocated in [`Bdf::new`], and a
+//! step allocates nothing for fixed sizes (`Const<N>`).
+//!
+//! Dense output on `[t_prev, t]` is the interpolating polynomial held by `D`
+//! (scipy's `BdfDenseOutput`); [`Stepper::dense_segment`] converts it to powers
+//! of s = (t - t_n) / (t_n - t_{n-1}).
 
 // Index loops mirror the textbook formulas (and scipy's array code) one to one.
 #![allow(clippy::needless_range_loop)]
@@ -67,7 +76,7 @@ pub const NEWTON_MAX_ITER: usize = 4;
 
 /// Newton convergence coefficient: the iteration error must be below this
 /// fraction of the local error tolerance, tol = coef / C_k in units of the
-/// weighted norm of the correction (CVODE's form, tq[4] = nlscoef / tq[2]; CVODE's
+/// weighted norm of the correction (CVODE's form, `tq[4] = nlscoef / tq[2]`; CVODE's
 /// `nlscoef` is 0.1, scipy's fixed tol is 1e-3 at rtol = 1e-6, i.e. coef ~ 3e-4).
 /// 0.03 measured best on the test set: 0.1 loses ~0.3 digits, 0.01 costs ~10 % more f.
 pub const NEWTON_TOL_COEF: f64 = 0.03;
@@ -186,6 +195,10 @@ pub struct BdfConfig {
     pub max_error_failures: usize,
     /// See [`ERROR_FAILURES_BEFORE_ORDER_ONE`].
     pub error_failures_before_order_one: usize,
+    /// After an error-test failure, drop to order k-1 when its estimate
+    /// promises the larger step (ode15s); otherwise keep the order (scipy,
+    /// CVODE; the default: dropping measured ~0.3 digits worse on the test set).
+    pub order_drop_on_failure: bool,
 }
 
 impl Default for BdfConfig {
@@ -211,6 +224,7 @@ impl Default for BdfConfig {
             max_newton_failures: MAX_NEWTON_FAILURES,
             max_error_failures: MAX_ERROR_FAILURES,
             error_failures_before_order_one: ERROR_FAILURES_BEFORE_ORDER_ONE,
+            order_drop_on_failure: false,
         }
     }
 }
@@ -249,8 +263,8 @@ type Small = [[f64; MAX_ORDER + 2]; MAX_ORDER + 2];
 
 /// scipy's `compute_R`: the (order+1) x (order+1) matrix that maps the
 /// differences on a grid of spacing h to the grid of spacing `factor * h`
-/// (Shampine & Reichelt 1997, eq. (2.5)): R[0][j] = 1 and
-/// R[i][j] = R[i-1][j] * (i - 1 - factor * j) / i.
+/// (Shampine & Reichelt 1997, eq. (2.5)): `R[0][j] = 1` and
+/// `R[i][j] = R[i-1][j] * (i - 1 - factor * j) / i`.
 pub fn compute_r(order: usize, factor: f64) -> [[f64; MAX_ORDER + 2]; MAX_ORDER + 2] {
     let mut r: Small = [[0.0; MAX_ORDER + 2]; MAX_ORDER + 2];
     for j in 0..=order {
@@ -1090,12 +1104,25 @@ where
                 return Err(FailureKind::StepSizeTooSmall { h: self.h_abs });
             }
             let safety = newton_safety(iterations, self.settings.newton_max_iter);
-            let factor = if error_norm.is_finite() {
+            let mut factor = if error_norm.is_finite() {
                 (safety * step_factor(error_norm, self.order)).max(self.settings.min_factor)
             } else {
                 self.settings.min_factor
             };
-            self.rescale(factor);
+            // ode15s: after a failure, drop to order k-1 if its estimate
+            // C_k nabla^k y_n (from the history) promises the larger step.
+            let k = self.order;
+            if self.settings.order_drop_on_failure && k > 1 && self.settings.fixed_order.is_none() {
+                let error_m = self.coef.error_const[k - 1] * wrms(&self.diff[k], &self.scale);
+                let factor_m = (safety * step_factor(error_m, k - 1)).max(self.settings.min_factor);
+                if factor_m > factor {
+                    factor = factor_m.min(1.0);
+                    self.order = k - 1;
+                }
+            }
+            change_d(&mut self.diff, k, factor);
+            self.h_abs *= factor;
+            self.n_equal_steps = 0;
             if error_failures >= self.settings.error_failures_before_order_one
                 && self.order > 1
                 && self.settings.fixed_order.is_none()
@@ -1149,7 +1176,7 @@ where
         &self.diff[0]
     }
 
-    /// scipy's `BdfDenseOutput`: y(t) = D[0] + sum_j D[j] prod_{m<j} (t - t_n + m h) / ((m+1) h).
+    /// scipy's `BdfDenseOutput`: `y(t) = D[0] + sum_j D[j] prod_{m<j} (t - t_n + m h) / ((m+1) h)`.
     fn dense_into(&self, t: f64, out: &mut OVector<f64, D>) {
         let h = self.direction * self.h_abs;
         out.copy_from(&self.diff[0]);

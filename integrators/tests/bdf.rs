@@ -517,3 +517,50 @@ fn solve_ivp_with_dense_output() {
         assert!((at_end - solution.y[i + 1]).amax() <= 1e-12);
     }
 }
+
+/// Counts this thread's heap allocations (tests run on several threads).
+struct CountingAllocator;
+
+thread_local! {
+    static ALLOCATIONS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+unsafe impl std::alloc::GlobalAlloc for CountingAllocator {
+    unsafe fn alloc(&self, layout: std::alloc::Layout) -> *mut u8 {
+        ALLOCATIONS.with(|c| c.set(c.get() + 1));
+        unsafe { std::alloc::System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: std::alloc::Layout) {
+        unsafe { std::alloc::System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: CountingAllocator = CountingAllocator;
+
+#[test]
+fn fixed_size_steps_do_not_allocate() {
+    let (mut problem, spec) = testset::rober();
+    let options = Options::with_tol(1e-6, spec.atol);
+    let mut bdf = Bdf::new(
+        &mut problem,
+        spec.t0,
+        spec.y0_vector(),
+        spec.t_end,
+        &options,
+    )
+    .unwrap();
+    let mut out = SVector::<f64, 3>::zeros();
+    let before = ALLOCATIONS.with(|c| c.get());
+    while bdf.t() != spec.t_end {
+        bdf.step(&mut problem).unwrap();
+        bdf.dense_into(0.5 * (bdf.t_prev() + bdf.t()), &mut out);
+    }
+    let after = ALLOCATIONS.with(|c| c.get());
+    assert_eq!(
+        after - before,
+        0,
+        "heap allocations during {} steps",
+        bdf.stats().accepted_steps
+    );
+}
