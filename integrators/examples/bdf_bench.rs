@@ -5,6 +5,10 @@
 //! wall time over many repetitions, the work counters and the digits at t_end
 //! next to diffsol 0.19 BDF's numbers measured on this machine
 //! (`shared/reference/integrators.md`).
+//!
+//! `BDF_WP=1` prints a work-precision table instead (rtol = 1e-3 .. 1e-10,
+//! atol scaled with rtol from the suggested pair). The other `BDF_*` variables
+//! override [`BdfConfig`] fields for tuning experiments (see `main`).
 
 use std::time::Instant;
 
@@ -120,6 +124,120 @@ fn bench<const N: usize, P: integrators::OdeProblem<Const<N>> + Clone>(
     );
 }
 
+/// Work-precision rows: rtol from 1e-3 to 1e-10, atol in the suggested ratio.
+fn work_precision<const N: usize, P: integrators::OdeProblem<Const<N>> + Clone>(
+    (problem, spec): (P, Spec<N>),
+    config: &BdfConfig,
+) {
+    for e in 3..=10 {
+        let rtol = 10f64.powi(-e);
+        let atol = spec.atol * rtol / spec.rtol;
+        let run = || {
+            let mut p = problem.clone();
+            let options = Options::with_tol(rtol, atol);
+            let y0 = SVector::from(spec.y0);
+            let mut bdf =
+                Bdf::with_config(&mut p, spec.t0, y0, spec.t_end, &options, config.clone())
+                    .expect("valid problem");
+            while bdf.t() != spec.t_end {
+                if bdf.step(&mut p).is_err() {
+                    return None;
+                }
+            }
+            Some((*bdf.y(), *bdf.stats()))
+        };
+        let Some((y, stats)) = run() else {
+            println!("| {:<9} | {rtol:.0e} | failed |", spec.id);
+            continue;
+        };
+        let mut times: Vec<f64> = (0..11)
+            .map(|_| {
+                let t0 = Instant::now();
+                std::hint::black_box(run());
+                t0.elapsed().as_secs_f64()
+            })
+            .collect();
+        times.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        println!(
+            "| {:<9} | {rtol:.0e} | {:>9.1} us | {:>6} | {:>7} | {:>4} | {:>5.2} |",
+            spec.id,
+            times[5] * 1e6,
+            stats.accepted_steps,
+            stats.rhs_evals,
+            stats.lu_decompositions,
+            spec.digits(y.as_slice(), rtol, atol),
+        );
+    }
+}
+
+/// Robertson on the dynamically sized path (`Dyn`), for the cost of `DVector` storage.
+#[derive(Clone)]
+struct RobertsonDyn;
+
+impl integrators::OdeProblem<nalgebra::Dyn> for RobertsonDyn {
+    fn dim(&self) -> nalgebra::Dyn {
+        nalgebra::Dyn(3)
+    }
+    fn rhs(&mut self, _t: f64, y: &nalgebra::DVector<f64>, dy: &mut nalgebra::DVector<f64>) {
+        dy[0] = -0.04 * y[0] + 1e4 * y[1] * y[2];
+        dy[2] = 3e7 * y[1] * y[1];
+        dy[1] = -dy[0] - dy[2];
+    }
+    fn jacobian(
+        &mut self,
+        _t: f64,
+        y: &nalgebra::DVector<f64>,
+        j: &mut nalgebra::DMatrix<f64>,
+    ) -> bool {
+        j[(0, 0)] = -0.04;
+        j[(0, 1)] = 1e4 * y[2];
+        j[(0, 2)] = 1e4 * y[1];
+        j[(2, 0)] = 0.0;
+        j[(2, 1)] = 6e7 * y[1];
+        j[(2, 2)] = 0.0;
+        for c in 0..3 {
+            j[(1, c)] = -j[(0, c)] - j[(2, c)];
+        }
+        true
+    }
+}
+
+fn bench_dyn(config: &BdfConfig) {
+    let (_, spec) = testset::rober();
+    let options = Options::with_tol(1e-6, spec.atol);
+    let run = || {
+        let mut p = RobertsonDyn;
+        let y0 = nalgebra::DVector::from_column_slice(&spec.y0);
+        let mut bdf = Bdf::with_config(&mut p, spec.t0, y0, spec.t_end, &options, config.clone())
+            .expect("valid problem");
+        while bdf.t() != spec.t_end {
+            bdf.step(&mut p).expect("solve succeeds");
+        }
+        (bdf.y().clone(), *bdf.stats())
+    };
+    let (y, stats) = run();
+    let mut times: Vec<f64> = (0..201)
+        .map(|_| {
+            let t0 = Instant::now();
+            std::hint::black_box(run());
+            t0.elapsed().as_secs_f64()
+        })
+        .collect();
+    times.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    println!(
+        "| rober Dyn | {:>8.1} us | {:>8.1} us | {:>5} | {:>3} | {:>6} | {:>4} | {:>4} | {:>6} | {:>5.2} | - |",
+        times[100] * 1e6,
+        times[0] * 1e6,
+        stats.accepted_steps,
+        stats.rejected_steps,
+        stats.rhs_evals,
+        stats.jacobian_evals,
+        stats.lu_decompositions,
+        stats.newton_iterations,
+        spec.digits(y.as_slice(), 1e-6, spec.atol),
+    );
+}
+
 fn main() {
     // Tuning knobs for experiments: BDF_NEWTON_TOL, BDF_MAXITER, BDF_THRESH.
     let mut config = BdfConfig::default();
@@ -157,6 +275,9 @@ fn main() {
     if let Some(v) = env("BDF_DROP") {
         config.order_drop_on_failure = v != 0.0;
     }
+    if let Some(v) = env("BDF_MAXORDER") {
+        config.max_order = v as usize;
+    }
     if env("BDF_PLAIN").is_some() {
         config.kappa = [0.0; 6];
     }
@@ -165,6 +286,17 @@ fn main() {
     }
     let only = std::env::var("BDF_ONLY").ok();
     let run = |id: &str| only.as_deref().is_none_or(|o| o == id);
+    if std::env::var("BDF_WP").is_ok() {
+        println!("| problem | rtol | median | steps | f evals | LU | digits |");
+        println!("|---|---|---|---|---|---|---|");
+        work_precision(testset::rober(), &config);
+        work_precision(testset::vdpolm(), &config);
+        work_precision(testset::vdpol(), &config);
+        work_precision(testset::hires(), &config);
+        work_precision(testset::orego(), &config);
+        work_precision(testset::e5(), &config);
+        return;
+    }
     println!(
         "| problem | median | min | steps | rej | f evals | jac | LU | newton | digits | diffsol 0.19 BDF |"
     );
@@ -189,5 +321,8 @@ fn main() {
     }
     if run("e5") {
         bench(testset::e5(), "-", &config);
+    }
+    if run("rober-dyn") {
+        bench_dyn(&config);
     }
 }
