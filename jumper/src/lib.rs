@@ -5,8 +5,13 @@
 //! The equations of motion are generated from `models/jumper.model` at build
 //! time ([`eom`]).
 
+pub mod cli;
 pub mod eom;
 pub mod passive;
+pub mod plots;
 pub mod report;
 pub mod settings;
+pub mod simulate;
 pub mod spline;
+pub mod statics;
+pub mod summary;

@@ -36,12 +36,19 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Simulate a settings file over its duration and print the summary.
+    Simulate(jumper::cli::SimulateArgs),
+    /// Write a statically initialized settings file: every control node set
+    /// to the torque that holds the pose still (the lab's Initialize button).
+    Init(jumper::cli::InitArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
         Some(Command::Eom { q, u, json }) => run_eom(&q, u.as_deref(), json),
+        Some(Command::Simulate(args)) => jumper::cli::run_simulate(&args),
+        Some(Command::Init(args)) => jumper::cli::run_init(&args),
         None => {
             eprintln!(
                 "The interactive simulator is not built yet; use the command line:\n  \

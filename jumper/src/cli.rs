@@ -1,0 +1,337 @@
+//! The `simulate` and `init` subcommands of the `jumper` command line: the
+//! argument definitions (clap) and what each command does, so the binary
+//! stays a thin dispatcher.
+
+use std::fs;
+use std::io::{self, Write};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+use clap::Args;
+use serde::Serialize;
+
+use crate::eom::Model;
+use crate::settings::{Pose, Settings};
+use crate::simulate::{
+    self, DEFAULT_ATOL, DEFAULT_OUTPUT_STEP, DEFAULT_RTOL, Integrator, IntegratorStats, Jumper,
+    SimError, SimOptions, SimResult,
+};
+use crate::statics;
+use crate::summary::Summary;
+
+/// Exit code of a simulation that failed part-way (the partial results are
+/// still reported and written).
+pub const EXIT_SIMULATION_FAILED: u8 = 1;
+/// Exit code of unusable input (a bad settings file or option).
+pub const EXIT_USAGE: u8 = 2;
+
+/// `jumper simulate`.
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// The settings file (TOML, format jumper-settings/1; `jumper init` writes one).
+    #[arg(long, short = 's', value_name = "FILE")]
+    pub settings: PathBuf,
+    /// Print the summary as JSON, with the integrator statistics.
+    #[arg(long)]
+    pub json: bool,
+    /// Write timeseries.csv, the three plots (PNG and SVG) and a stick-figure
+    /// filmstrip into this directory (created if needed).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Integration method.
+    #[arg(long, default_value_t = Integrator::Radau, value_parser = parse_integrator)]
+    pub integrator: Integrator,
+    /// Relative tolerance of the integrator.
+    #[arg(long, default_value_t = DEFAULT_RTOL, value_name = "X")]
+    pub rtol: f64,
+    /// Absolute tolerance of the integrator (rad, rad/s).
+    #[arg(long, default_value_t = DEFAULT_ATOL, value_name = "X")]
+    pub atol: f64,
+    /// Output step of the time series, s.
+    #[arg(long, default_value_t = DEFAULT_OUTPUT_STEP, value_name = "SECONDS")]
+    pub step: f64,
+    /// Run the simulation N times and report the median wall time per
+    /// simulation (each repetition really integrates).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    pub repeat: Option<u32>,
+}
+
+fn parse_integrator(s: &str) -> Result<Integrator, String> {
+    s.parse()
+}
+
+/// `jumper init`.
+#[derive(Debug, Args)]
+pub struct InitArgs {
+    /// Initial ankle angle, degrees (positive in dorsiflexion).
+    #[arg(long, default_value_t = Pose::default().ankle, allow_hyphen_values = true)]
+    pub ankle: f64,
+    /// Initial knee angle, degrees (positive in flexion).
+    #[arg(long, default_value_t = Pose::default().knee, allow_hyphen_values = true)]
+    pub knee: f64,
+    /// Initial hip angle, degrees (positive in flexion).
+    #[arg(long, default_value_t = Pose::default().hip, allow_hyphen_values = true)]
+    pub hip: f64,
+    /// Switch the passive ground-contact torque on.
+    #[arg(long)]
+    pub ground: bool,
+    /// Switch the passive ligament torques on.
+    #[arg(long)]
+    pub ligament: bool,
+    /// Write the settings to this file (atomically) instead of standard output.
+    #[arg(long, short = 'o', value_name = "FILE")]
+    pub output: Option<PathBuf>,
+}
+
+/// Runs `jumper init`.
+pub fn run_init(args: &InitArgs) -> ExitCode {
+    let pose = Pose {
+        ankle: args.ankle,
+        knee: args.knee,
+        hip: args.hip,
+    };
+    let settings =
+        match statics::initial_settings(&Model::default(), pose, args.ground, args.ligament) {
+            Ok(s) => s,
+            Err(e) => return fail(EXIT_USAGE, &e.to_string()),
+        };
+    match &args.output {
+        Some(path) => match settings.save(path) {
+            Ok(()) => {
+                let [t, a, k, h] = [
+                    settings.controls.toe[0],
+                    settings.controls.ankle[0],
+                    settings.controls.knee[0],
+                    settings.controls.hip[0],
+                ];
+                eprintln!(
+                    "wrote {}: static torques toe {t:.3}, ankle {a:.3}, knee {k:.3}, hip {h:.3} N m",
+                    path.display()
+                );
+                ExitCode::SUCCESS
+            }
+            Err(e) => fail(EXIT_USAGE, &e.to_string()),
+        },
+        None => {
+            print!("{}", settings.to_toml_string());
+            ExitCode::SUCCESS
+        }
+    }
+}
+
+/// The JSON report of `jumper simulate --json`: the summary's keys at the top
+/// level, then the integrator statistics and timing.
+#[derive(Serialize)]
+struct JsonReport<'a> {
+    settings: String,
+    #[serde(flatten)]
+    summary: &'a Summary,
+    integrator: &'a IntegratorStats,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    timing: Option<Timing>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    error: Option<String>,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    files: Vec<String>,
+}
+
+#[derive(Serialize, Clone, Copy)]
+struct Timing {
+    repetitions: u32,
+    median_seconds: f64,
+    min_seconds: f64,
+}
+
+/// Runs `jumper simulate`.
+pub fn run_simulate(args: &SimulateArgs) -> ExitCode {
+    let settings = match Settings::load(&args.settings) {
+        Ok(s) => s,
+        Err(e) => return fail(EXIT_USAGE, &e.to_string()),
+    };
+    let options = SimOptions {
+        integrator: args.integrator,
+        rtol: args.rtol,
+        atol: args.atol,
+        output_step: args.step,
+        ..SimOptions::default()
+    };
+    let jumper = match Jumper::new(&settings) {
+        Ok(j) => j,
+        Err(e) => return fail(EXIT_USAGE, &format!("{}: {e}", args.settings.display())),
+    };
+    let (outcome, timing) = match args.repeat {
+        Some(n) => {
+            let (outcome, times) = repeat(&jumper, &options, n);
+            (outcome, Some(timing_of(n, times)))
+        }
+        None => (simulate::simulate_jumper(&jumper, &options), None),
+    };
+    let (result, error): (SimResult, Option<SimError>) = match outcome {
+        Ok(r) => (r, None),
+        Err(e) => match e.partial.clone() {
+            Some(p) => (*p, Some(e)),
+            None => return fail(EXIT_USAGE, &format!("{}: {e}", args.settings.display())),
+        },
+    };
+    let mut files = Vec::new();
+    if let Some(dir) = &args.out {
+        match write_outputs(dir, &result) {
+            Ok(f) => files = f,
+            Err(e) => return fail(EXIT_USAGE, &e),
+        }
+    }
+    let error_text = error
+        .as_ref()
+        .map(|e| format!("{}: {e}", args.settings.display()));
+    if args.json {
+        let report = JsonReport {
+            settings: args.settings.display().to_string(),
+            summary: &result.summary,
+            integrator: &result.stats,
+            timing,
+            error: error_text.clone(),
+            files: files.iter().map(|p| p.display().to_string()).collect(),
+        };
+        match serde_json::to_string_pretty(&report) {
+            Ok(s) => println!("{s}"),
+            Err(e) => return fail(EXIT_USAGE, &format!("JSON: {e}")),
+        }
+    } else {
+        print!("{}", text_report(&args.settings, &result, timing, &files));
+    }
+    match error_text {
+        Some(e) => fail(EXIT_SIMULATION_FAILED, &e),
+        None => ExitCode::SUCCESS,
+    }
+}
+
+fn text_report(
+    settings: &Path,
+    result: &SimResult,
+    timing: Option<Timing>,
+    files: &[PathBuf],
+) -> String {
+    let s = &result.stats;
+    let mut text = format!("{}\n{}", settings.display(), result.summary.to_text());
+    text.push_str(&format!(
+        "integrator           {} (rtol {:e}, atol {:e}): {} steps ({} rejected), {} f evals, {} Jacobians, {} LU\n",
+        s.integrator,
+        s.rtol,
+        s.atol,
+        s.accepted_steps,
+        s.rejected_steps,
+        s.rhs_evals,
+        s.jacobian_evals,
+        s.lu_decompositions
+    ));
+    if let Some(t) = timing {
+        text.push_str(&format!(
+            "time per simulation  {:.1} us median, {:.1} us min over {} runs\n",
+            t.median_seconds * 1e6,
+            t.min_seconds * 1e6,
+            t.repetitions
+        ));
+    }
+    for f in files {
+        text.push_str(&format!("wrote {}\n", f.display()));
+    }
+    text
+}
+
+/// Runs the simulation `n` times; returns the last outcome and every wall time.
+fn repeat(
+    jumper: &Jumper,
+    options: &SimOptions,
+    n: u32,
+) -> (Result<SimResult, SimError>, Vec<Duration>) {
+    let mut times = Vec::with_capacity(n as usize);
+    let mut outcome = None;
+    for _ in 0..n {
+        let start = Instant::now();
+        let r = std::hint::black_box(simulate::simulate_jumper(
+            std::hint::black_box(jumper),
+            options,
+        ));
+        times.push(start.elapsed());
+        outcome = Some(r);
+    }
+    // n >= 1 (clap range), but stay total.
+    let outcome = outcome.unwrap_or_else(|| simulate::simulate_jumper(jumper, options));
+    (outcome, times)
+}
+
+fn timing_of(n: u32, mut times: Vec<Duration>) -> Timing {
+    times.sort();
+    let median = match times.len() {
+        0 => Duration::ZERO,
+        len if len % 2 == 1 => times[len / 2],
+        len => (times[len / 2 - 1] + times[len / 2]) / 2,
+    };
+    Timing {
+        repetitions: n,
+        median_seconds: median.as_secs_f64(),
+        min_seconds: times.first().copied().unwrap_or_default().as_secs_f64(),
+    }
+}
+
+/// Writes `timeseries.csv` and the images into `dir`; returns the files written.
+fn write_outputs(dir: &Path, result: &SimResult) -> Result<Vec<PathBuf>, String> {
+    fs::create_dir_all(dir)
+        .map_err(|e| format!("cannot create output directory {}: {e}", dir.display()))?;
+    let csv_path = dir.join("timeseries.csv");
+    let mut csv = Vec::new();
+    simulate::write_csv(&result.samples, &mut csv)
+        .and_then(|()| write_atomically(&csv_path, &csv))
+        .map_err(|e| format!("cannot write {}: {e}", csv_path.display()))?;
+    let mut files = vec![csv_path];
+    files.extend(crate::plots::write_all(dir, result)?);
+    Ok(files)
+}
+
+fn fail(code: u8, message: &str) -> ExitCode {
+    eprintln!("error: {message}");
+    ExitCode::from(code)
+}
+
+/// Writes `bytes` to `path` atomically: a temporary file in the same
+/// directory (keeping the extension, which some encoders read), flushed to
+/// disk, then renamed over `path`. On error the temporary file is removed and
+/// `path` is left as it was.
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> io::Result<()> {
+    write_via_temp(path, |tmp| {
+        let mut f = fs::File::create(tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()
+    })
+}
+
+/// Lets `write` produce the file at a temporary path next to `path` (same
+/// extension), then renames it over `path`; removes the temporary on error.
+pub fn write_via_temp(path: &Path, write: impl FnOnce(&Path) -> io::Result<()>) -> io::Result<()> {
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let name = path
+        .file_name()
+        .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "no file name"))?
+        .to_string_lossy()
+        .into_owned();
+    let ext = path
+        .extension()
+        .map(|e| format!(".{}", e.to_string_lossy()))
+        .unwrap_or_default();
+    let tmp = dir.join(format!(
+        ".{name}.tmp-{}-{}{ext}",
+        std::process::id(),
+        COUNTER.fetch_add(1, Ordering::Relaxed)
+    ));
+    let result = write(&tmp).and_then(|()| fs::rename(&tmp, path));
+    if result.is_err() {
+        let _ = fs::remove_file(&tmp);
+    }
+    result
+}

@@ -1,0 +1,331 @@
+//! The lab's three plots (joint angles in degrees, ground reaction forces in
+//! N, mass-centre height in m) and a stick-figure filmstrip of the motion, as
+//! PNG and SVG, drawn with `plotters` and a bundled font (no system fonts).
+
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::{FontStyle, register_font};
+
+use crate::cli::{write_atomically, write_via_temp};
+use crate::settings::CURVES;
+use crate::simulate::{Sample, SimResult};
+
+/// Size of each line plot, pixels.
+const PLOT_SIZE: (u32, u32) = (900, 560);
+/// Height of the filmstrip, pixels (the width follows from the frames).
+const FILM_HEIGHT: u32 = 520;
+/// Frames in the filmstrip (equally spaced in time, first and last included).
+const FILM_FRAMES: usize = 11;
+/// Horizontal distance between filmstrip frames, m.
+const FILM_SPACING: f64 = 0.75;
+/// The family name the bundled font is registered under.
+const FONT: &str = "sans-serif";
+/// Line colours of the four joints and two forces.
+const COLORS: [RGBColor; 4] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+];
+
+/// Registers the bundled font (Ubuntu Light, from `epaint_default_fonts`) once.
+fn register_fonts() -> Result<(), String> {
+    static REGISTERED: OnceLock<Result<(), String>> = OnceLock::new();
+    REGISTERED
+        .get_or_init(|| {
+            register_font(FONT, FontStyle::Normal, epaint_default_fonts::UBUNTU_LIGHT)
+                .map_err(|_| "the bundled font could not be loaded".to_string())
+        })
+        .clone()
+}
+
+/// One line plot: a title, a y label and named series of (t, value).
+struct LinePlot {
+    title: &'static str,
+    y_label: &'static str,
+    series: Vec<(String, RGBColor, Vec<(f64, f64)>)>,
+    /// Draw the y = 0 line (forces).
+    zero_line: bool,
+}
+
+fn joint_angles(samples: &[Sample]) -> LinePlot {
+    LinePlot {
+        title: "Joint angles (positive in flexion)",
+        y_label: "angle (deg)",
+        series: (0..4)
+            .map(|j| {
+                (
+                    CURVES[j].to_string(),
+                    COLORS[j],
+                    samples.iter().map(|s| (s.t, s.q[j].to_degrees())).collect(),
+                )
+            })
+            .collect(),
+        zero_line: false,
+    }
+}
+
+fn ground_forces(samples: &[Sample]) -> LinePlot {
+    LinePlot {
+        title: "Ground reaction force on the foot",
+        y_label: "force (N)",
+        series: vec![
+            (
+                "F_N normal".into(),
+                COLORS[0],
+                samples.iter().map(|s| (s.t, s.normal_force)).collect(),
+            ),
+            (
+                "F_T tangential".into(),
+                COLORS[1],
+                samples.iter().map(|s| (s.t, s.tangential_force)).collect(),
+            ),
+        ],
+        zero_line: true,
+    }
+}
+
+fn com_height(samples: &[Sample]) -> LinePlot {
+    LinePlot {
+        title: "Mass-centre height",
+        y_label: "H (m)",
+        series: vec![(
+            "H".into(),
+            COLORS[2],
+            samples.iter().map(|s| (s.t, s.com[1])).collect(),
+        )],
+        zero_line: false,
+    }
+}
+
+/// `[lo, hi]` of the finite values, padded; a flat or empty range is widened.
+fn range(values: impl Iterator<Item = f64>, pad: f64) -> (f64, f64) {
+    let (lo, hi) = values
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        });
+    if lo > hi {
+        return (-1.0, 1.0);
+    }
+    let span = hi - lo;
+    if span <= 1e-9 * lo.abs().max(1.0) {
+        let w = 0.05 * lo.abs().max(1.0);
+        return (lo - w, hi + w);
+    }
+    (lo - pad * span, hi + pad * span)
+}
+
+fn err(e: impl std::fmt::Display) -> String {
+    e.to_string()
+}
+
+fn draw_lines<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    plot: &LinePlot,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(err)?;
+    let all = || plot.series.iter().flat_map(|(_, _, d)| d.iter());
+    let (x0, x1) = range(all().map(|p| p.0), 0.0);
+    let (y0, y1) = range(
+        all().map(|p| p.1).chain(plot.zero_line.then_some(0.0)),
+        0.05,
+    );
+    let mut chart = ChartBuilder::on(root)
+        .caption(plot.title, (FONT, 24))
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc("time (s)")
+        .y_desc(plot.y_label)
+        .label_style((FONT, 15))
+        .axis_desc_style((FONT, 17))
+        .draw()
+        .map_err(err)?;
+    if plot.zero_line {
+        chart
+            .draw_series(LineSeries::new([(x0, 0.0), (x1, 0.0)], BLACK.mix(0.4)))
+            .map_err(err)?;
+    }
+    for (name, color, data) in &plot.series {
+        let color = *color;
+        chart
+            .draw_series(LineSeries::new(
+                data.iter().copied().filter(|p| p.1.is_finite()),
+                color.stroke_width(2),
+            ))
+            .map_err(err)?
+            .label(name.as_str())
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 24, y)], color.stroke_width(2)));
+    }
+    chart
+        .configure_series_labels()
+        .label_font((FONT, 16))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK.mix(0.5))
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(err)?;
+    root.present().map_err(err)
+}
+
+/// Indices of the filmstrip frames: equally spaced over the samples.
+fn frame_indices(n: usize) -> Vec<usize> {
+    if n == 0 {
+        return Vec::new();
+    }
+    let frames = FILM_FRAMES.min(n);
+    let mut idx: Vec<usize> = (0..frames)
+        .map(|k| {
+            if frames == 1 {
+                0
+            } else {
+                (k * (n - 1) + (frames - 1) / 2) / (frames - 1)
+            }
+        })
+        .collect();
+    idx.dedup();
+    idx
+}
+
+fn film_width(frames: usize) -> u32 {
+    let metres = FILM_SPACING * frames.max(1) as f64 + 0.3;
+    let height_m = 2.15;
+    (f64::from(FILM_HEIGHT) * metres / height_m).round() as u32
+}
+
+fn draw_filmstrip<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    samples: &[Sample],
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(err)?;
+    let frames = frame_indices(samples.len());
+    let x_end = FILM_SPACING * frames.len().max(1) as f64 - 0.2;
+    let mut chart = ChartBuilder::on(root)
+        .caption("Stick figure, equally spaced in time", (FONT, 22))
+        .margin(8)
+        .build_cartesian_2d(-0.5..x_end, -0.15..2.0)
+        .map_err(err)?;
+    // Floor.
+    chart
+        .draw_series(LineSeries::new(
+            [(-0.5, 0.0), (x_end, 0.0)],
+            BLACK.stroke_width(2),
+        ))
+        .map_err(err)?;
+    for (k, &i) in frames.iter().enumerate() {
+        let s = &samples[i];
+        let dx = FILM_SPACING * k as f64;
+        let p = |j: usize| (s.points[j][0] + dx, s.points[j][1]);
+        // POINTS order: toe 0, ankle 1, knee 2, hip 3, heel 4, head 5.
+        let chain = [p(4), p(0), p(1), p(2), p(3), p(5)];
+        let ok = chain.iter().all(|q| q.0.is_finite() && q.1.is_finite());
+        if !ok {
+            continue;
+        }
+        let color = COLORS[0];
+        chart
+            .draw_series(LineSeries::new(chain, color.stroke_width(3)))
+            .map_err(err)?;
+        chart
+            .draw_series(LineSeries::new([p(4), p(1)], color.stroke_width(3)))
+            .map_err(err)?;
+        chart
+            .draw_series(
+                [p(1), p(2), p(3)]
+                    .into_iter()
+                    .map(|c| Circle::new(c, 3, BLACK.filled())),
+            )
+            .map_err(err)?;
+        chart
+            .draw_series([Circle::new(p(5), 8, color.stroke_width(2))])
+            .map_err(err)?;
+        let com = (s.com[0] + dx, s.com[1]);
+        if com.0.is_finite() && com.1.is_finite() {
+            chart
+                .draw_series([Cross::new(com, 5, COLORS[3].stroke_width(2))])
+                .map_err(err)?;
+        }
+        chart
+            .draw_series([Text::new(
+                format!("{:.2} s", s.t),
+                (dx - 0.25, -0.06),
+                (FONT, 15),
+            )])
+            .map_err(err)?;
+    }
+    root.present().map_err(err)
+}
+
+/// Draws `figure` into `dir/stem.png` and `dir/stem.svg`.
+fn write_figure(
+    dir: &Path,
+    stem: &str,
+    size: (u32, u32),
+    png: impl Fn(&DrawingArea<BitMapBackend<'_>, Shift>) -> Result<(), String>,
+    svg: impl Fn(&DrawingArea<SVGBackend<'_>, Shift>) -> Result<(), String>,
+) -> Result<Vec<PathBuf>, String> {
+    let png_path = dir.join(format!("{stem}.png"));
+    let mut drawn: Result<(), String> = Ok(());
+    write_via_temp(&png_path, |tmp| {
+        let root = BitMapBackend::new(tmp, size).into_drawing_area();
+        drawn = png(&root);
+        drop(root);
+        drawn
+            .clone()
+            .map_err(|e| std::io::Error::other(e.to_string()))
+    })
+    .map_err(|e| format!("cannot write {}: {e}", png_path.display()))?;
+    let svg_path = dir.join(format!("{stem}.svg"));
+    let mut text = String::new();
+    {
+        let root = SVGBackend::with_string(&mut text, size).into_drawing_area();
+        svg(&root).map_err(|e| format!("cannot draw {}: {e}", svg_path.display()))?;
+    }
+    write_atomically(&svg_path, text.as_bytes())
+        .map_err(|e| format!("cannot write {}: {e}", svg_path.display()))?;
+    Ok(vec![png_path, svg_path])
+}
+
+/// Writes `joint_angles`, `ground_forces`, `com_height` and `filmstrip`, each
+/// as `.png` and `.svg`, into `dir`; returns the files written.
+pub fn write_all(dir: &Path, result: &SimResult) -> Result<Vec<PathBuf>, String> {
+    register_fonts()?;
+    let samples = &result.samples;
+    let mut files = Vec::new();
+    for (stem, plot) in [
+        ("joint_angles", joint_angles(samples)),
+        ("ground_forces", ground_forces(samples)),
+        ("com_height", com_height(samples)),
+    ] {
+        files.extend(write_figure(
+            dir,
+            stem,
+            PLOT_SIZE,
+            |a| draw_lines(a, &plot),
+            |a| draw_lines(a, &plot),
+        )?);
+    }
+    let size = (film_width(frame_indices(samples.len()).len()), FILM_HEIGHT);
+    files.extend(write_figure(
+        dir,
+        "filmstrip",
+        size,
+        |a| draw_filmstrip(a, samples),
+        |a| draw_filmstrip(a, samples),
+    )?);
+    Ok(files)
+}

@@ -1,0 +1,658 @@
+//! Forward simulation of the jumper: the lab's Simulation mode.
+//!
+//! State `y = (q, u)` (8 numbers): the joint angles `q = (toe, ankle, knee,
+//! hip)` in rad, positive in flexion, and their speeds `u = q'`. The equations
+//! of motion (generated, [`crate::eom`]) with the actuator torques `T(t)`
+//! (not-a-knot splines through the control nodes) and the passive torques
+//! `T_p(q, u)`, both positive in extension and mapped by the actuator map `B`:
+//!
+//! `q' = u`,  `u' = M(q)^-1 (B (T(t) + T_p(q, u)) - c(q, u) - g(q))`,
+//!
+//! solved by Cholesky of the 4 x 4 mass matrix (symmetric positive definite),
+//! on the stack. The integrator finite-differences the 8 x 8 Jacobian (8 extra
+//! right-hand sides per Jacobian; Radau reuses it across steps).
+//!
+//! The ground reaction on the foot (pinned at the toe) is the reaction of the
+//! pin, `F = m_total (a_com + g y_hat)` with `a_com = J u' + Jdot u`
+//! (jumper-model.md, "Ground reaction force and jump height"):
+//! `F_T = F.x`, `F_N = F.y`.
+
+use std::fmt;
+use std::io::{self, Write};
+
+use integrators::{
+    Atol, Direction, Event, FailureKind, Method, OdeProblem, Options, Output, Solution, Stats,
+    solve_ivp,
+};
+use nalgebra::{Const, SMatrix, SVector, Vector2};
+use serde::Serialize;
+
+use crate::eom::{Model, NA, NP, NQ, StateTerms};
+use crate::passive;
+use crate::settings::{CURVES, Settings};
+use crate::spline::CubicSpline;
+use crate::summary::{self, Summary};
+
+/// Number of states: joint angles and speeds.
+pub const NY: usize = 2 * NQ;
+/// The integrator's state vector `(q, u)`.
+pub type State = SVector<f64, NY>;
+/// A joint-space vector (angles, speeds, torques).
+pub type Joints = SVector<f64, NQ>;
+
+/// Default relative tolerance. Chosen so that every summary number agrees
+/// with a run at `rtol = 1e-12` to better than 1e-6 relative on the example
+/// jumps (checked in `tests/simulate.rs`, `default_tolerances_are_accurate`):
+/// the squat is an unstable equilibrium that amplifies errors about 1800-fold
+/// over 0.5 s (jumper-model.md), so the step error must be well below 1e-6.
+pub const DEFAULT_RTOL: f64 = 1e-8;
+/// Default absolute tolerance (rad and rad/s): angles are O(1) rad and speeds
+/// O(10) rad/s, so this is below `DEFAULT_RTOL` times every state that matters.
+pub const DEFAULT_ATOL: f64 = 1e-9;
+/// Default output step of the time series, s (the lab's plots).
+pub const DEFAULT_OUTPUT_STEP: f64 = 1e-3;
+/// Step budget: a 0.5 s jump takes a few hundred steps at the default tolerances.
+pub const DEFAULT_MAX_STEPS: usize = 200_000;
+
+/// The integration method (`--integrator`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Integrator {
+    /// Radau IIA order 5 (the default; stiff passive torques need an implicit method).
+    #[default]
+    Radau,
+    /// Variable-order BDF (orders 1-5), the family of the lab's `ode15s`.
+    Bdf,
+    /// Explicit Dormand-Prince 5(4): fine without the stiff passive torques.
+    Dopri,
+}
+
+impl Integrator {
+    /// All choices, in the order of the command-line help.
+    pub const ALL: [Integrator; 3] = [Integrator::Radau, Integrator::Bdf, Integrator::Dopri];
+
+    /// The command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Integrator::Radau => "radau",
+            Integrator::Bdf => "bdf",
+            Integrator::Dopri => "dopri",
+        }
+    }
+
+    fn method(self) -> Method {
+        match self {
+            Integrator::Radau => Method::Radau5,
+            Integrator::Bdf => Method::Bdf,
+            Integrator::Dopri => Method::DoPri5,
+        }
+    }
+}
+
+impl fmt::Display for Integrator {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Integrator {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Integrator::ALL
+            .into_iter()
+            .find(|i| i.name().eq_ignore_ascii_case(s))
+            .ok_or_else(|| format!("unknown integrator {s:?} (expected radau, bdf or dopri)"))
+    }
+}
+
+/// How to simulate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimOptions {
+    pub integrator: Integrator,
+    pub rtol: f64,
+    pub atol: f64,
+    /// Time between samples of the time series, s. The last sample is always
+    /// at the final time.
+    pub output_step: f64,
+    pub max_steps: usize,
+}
+
+impl Default for SimOptions {
+    fn default() -> Self {
+        SimOptions {
+            integrator: Integrator::Radau,
+            rtol: DEFAULT_RTOL,
+            atol: DEFAULT_ATOL,
+            output_step: DEFAULT_OUTPUT_STEP,
+            max_steps: DEFAULT_MAX_STEPS,
+        }
+    }
+}
+
+/// The jumper of one settings file, ready to integrate: model, control
+/// splines, passive torques and initial state.
+#[derive(Debug, Clone)]
+pub struct Jumper {
+    model: Model,
+    actuator_map: SMatrix<f64, NQ, NA>,
+    controls: [CubicSpline; NA],
+    passive: passive::Passive,
+    duration: f64,
+    q0: [f64; NQ],
+    standing_height: f64,
+}
+
+/// Everything computed from one state: the equations' terms, the torques,
+/// the accelerations and the ground reaction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Evaluation {
+    pub terms: StateTerms,
+    /// Actuator torques (N m, positive in extension).
+    pub actuator: Joints,
+    /// Passive torques (N m, positive in extension).
+    pub passive: Joints,
+    /// Joint accelerations u' (rad/s^2).
+    pub udot: Joints,
+    /// Ground reaction on the foot, (F_T, F_N) in N.
+    pub ground_force: Vector2<f64>,
+}
+
+impl Jumper {
+    /// The jumper of `settings` with the default model (jumper-model.md data).
+    pub fn new(settings: &Settings) -> Result<Self, SimError> {
+        Self::with_model(Model::default(), settings)
+    }
+
+    /// The jumper of `settings` with the given model parameters.
+    pub fn with_model(model: Model, settings: &Settings) -> Result<Self, SimError> {
+        settings
+            .validate()
+            .map_err(|e| SimError::new(SimErrorKind::InvalidSettings(e.to_string()), 0.0))?;
+        let controls = settings.controls.splines().map_err(|e| {
+            SimError::new(
+                SimErrorKind::InvalidSettings(format!("control splines: {e}")),
+                0.0,
+            )
+        })?;
+        let standing_height = model.com(&Joints::zeros()).y;
+        Ok(Jumper {
+            actuator_map: model.actuator_map(),
+            model,
+            controls,
+            passive: settings.passive.model(),
+            duration: settings.controls.duration,
+            q0: settings.pose.q0(),
+            standing_height,
+        })
+    }
+
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    pub fn passive(&self) -> &passive::Passive {
+        &self.passive
+    }
+
+    /// Simulated time, s (the controls' duration).
+    pub fn duration(&self) -> f64 {
+        self.duration
+    }
+
+    /// Mass-centre height standing upright (q = 0), m (jumper-model.md: 1.0743 m).
+    pub fn standing_height(&self) -> f64 {
+        self.standing_height
+    }
+
+    /// The initial state: the pose's angles, zero speeds.
+    pub fn initial_state(&self) -> State {
+        let mut y = State::zeros();
+        y.fixed_rows_mut::<NQ>(0).copy_from_slice(&self.q0);
+        y
+    }
+
+    /// The actuator torques at time `t` (N m, positive in extension).
+    #[inline]
+    pub fn actuator_torques(&self, t: f64) -> Joints {
+        Joints::from_fn(|j, _| self.controls[j].value(t))
+    }
+
+    /// The passive torques at a state (N m, positive in extension).
+    #[inline]
+    pub fn passive_torques(&self, q: &Joints, u: &Joints) -> Joints {
+        Joints::from(self.passive.torque((*q).into(), (*u).into()))
+    }
+
+    /// Everything at `(t, y)`. Accelerations are NaN if the mass matrix is not
+    /// positive definite (only with non-finite states).
+    #[inline]
+    pub fn evaluate(&self, t: f64, y: &State) -> Evaluation {
+        let q: Joints = y.fixed_rows::<NQ>(0).into_owned();
+        let u: Joints = y.fixed_rows::<NQ>(NQ).into_owned();
+        let terms = self.model.state_terms(&q, &u);
+        let actuator = self.actuator_torques(t);
+        let passive = self.passive_torques(&q, &u);
+        let e = &terms.eom;
+        let rhs = self.actuator_map * (actuator + passive) - e.coriolis - e.gravity;
+        let udot = match e.mass_matrix.cholesky() {
+            Some(ch) => ch.solve(&rhs),
+            None => Joints::repeat(f64::NAN),
+        };
+        let a_com = terms.com_jacobian * udot + terms.com_jdot_u;
+        let ground_force =
+            self.model.total_mass() * (a_com + Vector2::new(0.0, self.model.params().g));
+        Evaluation {
+            terms,
+            actuator,
+            passive,
+            udot,
+            ground_force,
+        }
+    }
+
+    /// The normal (vertical) ground force F_N at `(t, y)`, N.
+    pub fn normal_force(&self, t: f64, y: &State) -> f64 {
+        self.evaluate(t, y).ground_force.y
+    }
+
+    /// The mass-centre height above standing at the end of a flight that
+    /// starts from height `h` with vertical speed `hdot` (seed Eq. 4, with
+    /// the square on the velocity restored as in jumper-model.md):
+    /// `H + sign(Hdot) Hdot^2 / (2 g) - H_standing`.
+    pub fn jump_height(&self, h: f64, hdot: f64) -> f64 {
+        let g = self.model.params().g;
+        h + hdot.signum() * hdot * hdot / (2.0 * g) - self.standing_height
+    }
+}
+
+/// The jumper as an ODE problem for the integrators. Records the first
+/// non-finite torque it meets, to explain a failed integration.
+pub struct JumperOde<'a> {
+    pub jumper: &'a Jumper,
+    /// The first (t, joint, actuator or passive) whose torque was not finite.
+    pub nonfinite: Option<NonFiniteTorque>,
+}
+
+impl<'a> JumperOde<'a> {
+    pub fn new(jumper: &'a Jumper) -> Self {
+        JumperOde {
+            jumper,
+            nonfinite: None,
+        }
+    }
+
+    fn note_nonfinite(&mut self, t: f64, e: &Evaluation) {
+        if self.nonfinite.is_some() {
+            return;
+        }
+        let find = |v: &Joints| v.iter().position(|x| !x.is_finite());
+        let hit = find(&e.actuator)
+            .map(|j| (j, TorqueSource::Actuator))
+            .or_else(|| find(&e.passive).map(|j| (j, TorqueSource::Passive)));
+        if let Some((j, source)) = hit {
+            self.nonfinite = Some(NonFiniteTorque {
+                t,
+                joint: CURVES[j],
+                source,
+            });
+        }
+    }
+}
+
+impl OdeProblem<Const<NY>> for JumperOde<'_> {
+    fn dim(&self) -> Const<NY> {
+        Const
+    }
+
+    #[inline]
+    fn rhs(&mut self, t: f64, y: &State, dy: &mut State) {
+        let e = self.jumper.evaluate(t, y);
+        dy.fixed_rows_mut::<NQ>(0)
+            .copy_from(&y.fixed_rows::<NQ>(NQ));
+        dy.fixed_rows_mut::<NQ>(NQ).copy_from(&e.udot);
+        if !e.udot.iter().all(|x| x.is_finite()) {
+            self.note_nonfinite(t, &e);
+        }
+    }
+}
+
+/// One sample of the time series.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Sample {
+    /// s
+    pub t: f64,
+    /// Joint angles (rad), toe, ankle, knee, hip.
+    pub q: [f64; NQ],
+    /// Joint speeds (rad/s).
+    pub u: [f64; NQ],
+    /// Joint accelerations (rad/s^2).
+    pub udot: [f64; NQ],
+    /// Actuator torques (N m, positive in extension).
+    pub actuator: [f64; NQ],
+    /// Passive torques (N m, positive in extension).
+    pub passive: [f64; NQ],
+    /// Tangential ground force F_T, N.
+    pub tangential_force: f64,
+    /// Normal ground force F_N, N.
+    pub normal_force: f64,
+    /// Mass-centre position (x, H), m.
+    pub com: [f64; 2],
+    /// Mass-centre velocity (xdot, Hdot), m/s.
+    pub com_velocity: [f64; 2],
+    /// Point positions (m) in `eom::POINTS` order: toe, ankle, knee, hip, heel, head.
+    pub points: [[f64; 2]; NP],
+}
+
+impl Sample {
+    /// The sample of state `y` at `t`.
+    pub fn at(jumper: &Jumper, t: f64, y: &State) -> Sample {
+        let e = jumper.evaluate(t, y);
+        let q: Joints = y.fixed_rows::<NQ>(0).into_owned();
+        let points = jumper.model.points(&q).map(|p| [p.x, p.y]);
+        let arr = |v: &Joints| -> [f64; NQ] { (*v).into() };
+        Sample {
+            t,
+            q: q.into(),
+            u: y.fixed_rows::<NQ>(NQ).into_owned().into(),
+            udot: arr(&e.udot),
+            actuator: arr(&e.actuator),
+            passive: arr(&e.passive),
+            tangential_force: e.ground_force.x,
+            normal_force: e.ground_force.y,
+            com: [e.terms.com.x, e.terms.com.y],
+            com_velocity: [e.terms.com_velocity.x, e.terms.com_velocity.y],
+            points,
+        }
+    }
+}
+
+/// Integrator work counters, with the method and tolerances used.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct IntegratorStats {
+    pub integrator: Integrator,
+    pub rtol: f64,
+    pub atol: f64,
+    pub accepted_steps: usize,
+    pub rejected_steps: usize,
+    pub rhs_evals: usize,
+    pub jacobian_evals: usize,
+    pub lu_decompositions: usize,
+    pub newton_iterations: usize,
+}
+
+impl IntegratorStats {
+    fn new(options: &SimOptions, s: &Stats) -> Self {
+        IntegratorStats {
+            integrator: options.integrator,
+            rtol: options.rtol,
+            atol: options.atol,
+            accepted_steps: s.accepted_steps,
+            rejected_steps: s.rejected_steps,
+            rhs_evals: s.rhs_evals,
+            jacobian_evals: s.jacobian_evals,
+            lu_decompositions: s.lu_decompositions,
+            newton_iterations: s.newton_iterations,
+        }
+    }
+}
+
+/// A finished simulation (or, inside a [`SimError`], the part before the failure).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimResult {
+    pub samples: Vec<Sample>,
+    pub summary: Summary,
+    pub stats: IntegratorStats,
+}
+
+/// Where a non-finite torque came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TorqueSource {
+    Actuator,
+    Passive,
+}
+
+/// A torque that was NaN or infinite.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct NonFiniteTorque {
+    pub t: f64,
+    pub joint: &'static str,
+    pub source: TorqueSource,
+}
+
+/// What went wrong in a simulation.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SimErrorKind {
+    /// The settings cannot be simulated.
+    InvalidSettings(String),
+    /// The options are not usable (tolerances, output step).
+    InvalidOptions(String),
+    /// A torque became NaN or infinite (typically a ligament torque that
+    /// overflowed as a joint went far past its limit).
+    NonFiniteTorque(NonFiniteTorque),
+    /// The integrator gave up.
+    Integration(FailureKind),
+}
+
+/// A failed simulation: what happened, when, and the time series up to then.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimError {
+    pub kind: SimErrorKind,
+    /// Simulated time reached, s.
+    pub t: f64,
+    /// The result up to `t` (none when nothing was integrated).
+    pub partial: Option<Box<SimResult>>,
+}
+
+impl SimError {
+    fn new(kind: SimErrorKind, t: f64) -> Self {
+        SimError {
+            kind,
+            t,
+            partial: None,
+        }
+    }
+}
+
+impl fmt::Display for SimError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match &self.kind {
+            SimErrorKind::InvalidSettings(m) => write!(f, "invalid settings: {m}"),
+            SimErrorKind::InvalidOptions(m) => write!(f, "invalid simulation options: {m}"),
+            SimErrorKind::NonFiniteTorque(n) => write!(
+                f,
+                "simulation failed at t = {:.6} s: the {} {} torque became non-finite at t = {:.6} s",
+                self.t,
+                n.joint,
+                match n.source {
+                    TorqueSource::Actuator => "actuator",
+                    TorqueSource::Passive => "passive",
+                },
+                n.t
+            ),
+            SimErrorKind::Integration(k) => {
+                write!(f, "simulation failed at t = {:.6} s: {k}", self.t)
+            }
+        }
+    }
+}
+
+impl std::error::Error for SimError {}
+
+/// Checks the options, naming the bad one.
+fn check_options(options: &SimOptions, duration: f64) -> Result<(), SimError> {
+    let bad = |m: String| Err(SimError::new(SimErrorKind::InvalidOptions(m), 0.0));
+    for (name, v) in [("rtol", options.rtol), ("atol", options.atol)] {
+        if !(v.is_finite() && v > 0.0) {
+            return bad(format!("{name} = {v} must be a positive number"));
+        }
+    }
+    if options.rtol < 1e-14 {
+        return bad(format!(
+            "rtol = {} is below what double precision can deliver (at least 1e-14)",
+            options.rtol
+        ));
+    }
+    let step = options.output_step;
+    if !(step.is_finite() && step > 0.0) {
+        return bad(format!("output step {step} s must be a positive number"));
+    }
+    if duration / step > 1e7 {
+        return bad(format!(
+            "output step {step} s gives more than 10 million samples over {duration} s"
+        ));
+    }
+    if options.max_steps == 0 {
+        return bad("max_steps must be positive".into());
+    }
+    Ok(())
+}
+
+/// The output times: 0, step, 2 step, ... and always the final time.
+pub fn output_times(duration: f64, step: f64) -> Vec<f64> {
+    // Count whole steps with a little slack so 0.5 / 0.001 gives 500, not 499.
+    let n = (duration / step * (1.0 + 1e-12)).floor() as usize;
+    let mut times: Vec<f64> = (0..=n).map(|i| (i as f64 * step).min(duration)).collect();
+    match times.last_mut() {
+        Some(last) if duration - *last <= 1e-9 * duration => *last = duration,
+        _ => times.push(duration),
+    }
+    times.dedup();
+    times
+}
+
+/// Simulates `settings` over its duration.
+pub fn simulate(settings: &Settings, options: &SimOptions) -> Result<SimResult, SimError> {
+    let jumper = Jumper::new(settings)?;
+    simulate_jumper(&jumper, options)
+}
+
+/// Simulates a prepared [`Jumper`] (build it once to simulate it many times).
+pub fn simulate_jumper(jumper: &Jumper, options: &SimOptions) -> Result<SimResult, SimError> {
+    let duration = jumper.duration();
+    check_options(options, duration)?;
+    let y0 = jumper.initial_state();
+    let limits = summary::limit_checks(jumper.passive());
+    let mut events = Vec::with_capacity(1 + limits.len());
+    events.push(Event::new(
+        |t, y: &State| jumper.normal_force(t, y),
+        Direction::Falling,
+        false,
+    ));
+    for check in &limits {
+        let check = *check;
+        events.push(Event::new(
+            move |_t, y: &State| check.margin(y[check.joint]),
+            Direction::Falling,
+            false,
+        ));
+    }
+    let integrator_options = Options {
+        rtol: options.rtol,
+        atol: Atol::Scalar(options.atol),
+        h0: None,
+        h_max: None,
+        max_steps: options.max_steps,
+    };
+    let mut ode = JumperOde::new(jumper);
+    let outcome = solve_ivp(
+        options.integrator.method(),
+        &mut ode,
+        0.0,
+        y0,
+        duration,
+        &integrator_options,
+        Output::Times(output_times(duration, options.output_step)),
+        &mut events,
+    );
+    drop(events);
+    match outcome {
+        Ok(solution) => Ok(result_of(jumper, options, &limits, &solution)),
+        Err(failure) => {
+            let partial = result_of(jumper, options, &limits, &failure.partial);
+            let kind = match (failure.kind, ode.nonfinite) {
+                (FailureKind::NonFinite | FailureKind::StepSizeTooSmall { .. }, Some(n)) => {
+                    SimErrorKind::NonFiniteTorque(n)
+                }
+                (FailureKind::InvalidInput(m), _) => SimErrorKind::InvalidOptions(m.to_string()),
+                (kind, _) => SimErrorKind::Integration(kind),
+            };
+            Err(SimError {
+                kind,
+                t: failure.t,
+                partial: Some(Box::new(partial)),
+            })
+        }
+    }
+}
+
+/// Samples and summary of a (possibly partial) solution.
+fn result_of(
+    jumper: &Jumper,
+    options: &SimOptions,
+    limits: &[summary::LimitCheck],
+    solution: &Solution<Const<NY>>,
+) -> SimResult {
+    let samples: Vec<Sample> = solution
+        .t
+        .iter()
+        .zip(&solution.y)
+        .map(|(&t, y)| Sample::at(jumper, t, y))
+        .collect();
+    let events: Vec<(usize, f64)> = solution.events.iter().map(|h| (h.index, h.t)).collect();
+    let summary = summary::summarize(jumper, &samples, &events, limits);
+    SimResult {
+        samples,
+        summary,
+        stats: IntegratorStats::new(options, &solution.stats),
+    }
+}
+
+/// Column names of [`write_csv`], in order.
+pub fn csv_header() -> Vec<String> {
+    let mut h = vec!["t".to_string()];
+    for prefix in ["q", "u", "udot", "T", "Tp"] {
+        for j in CURVES {
+            h.push(format!("{prefix}_{j}"));
+        }
+    }
+    h.extend(
+        ["F_T", "F_N", "com_x", "H", "com_xdot", "Hdot"]
+            .iter()
+            .map(|s| s.to_string()),
+    );
+    for p in crate::eom::POINTS {
+        h.push(format!("{p}_x"));
+        h.push(format!("{p}_y"));
+    }
+    h
+}
+
+/// Writes the time series as CSV (SI units: s, rad, rad/s, N m, N, m):
+/// angles `q_*`, speeds `u_*`, accelerations `udot_*`, actuator torques `T_*`,
+/// passive torques `Tp_*`, ground forces, mass centre and point positions.
+pub fn write_csv(samples: &[Sample], out: &mut impl Write) -> io::Result<()> {
+    writeln!(out, "{}", csv_header().join(","))?;
+    let mut line = String::new();
+    for s in samples {
+        line.clear();
+        let mut push = |x: f64| {
+            if !line.is_empty() {
+                line.push(',');
+            }
+            // Shortest representation that round-trips.
+            line.push_str(&format!("{x:?}"));
+        };
+        push(s.t);
+        for v in [&s.q, &s.u, &s.udot, &s.actuator, &s.passive] {
+            v.iter().for_each(|&x| push(x));
+        }
+        for x in [s.tangential_force, s.normal_force] {
+            push(x);
+        }
+        s.com.iter().chain(&s.com_velocity).for_each(|&x| push(x));
+        s.points.iter().flatten().for_each(|&x| push(x));
+        writeln!(out, "{line}")?;
+    }
+    Ok(())
+}

@@ -1,0 +1,311 @@
+//! The summary of a simulation (the lab's reporting area): jump height,
+//! final and minimum ground forces, take-off time and joint-limit violations.
+
+use serde::Serialize;
+use std::fmt::Write;
+
+use crate::passive;
+use crate::settings::CURVES;
+use crate::simulate::{Jumper, Sample};
+
+/// Anatomical range of one joint, degrees, in this model's angles (positive
+/// in flexion, jumper-model.md). `extension` is the hyperextension limit
+/// (lower bound), `flexion` the extreme-flexion limit (upper bound).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct JointRange {
+    pub extension_deg: f64,
+    pub flexion_deg: f64,
+}
+
+/// Joint ranges, toe, ankle, knee, hip (issue 6, "joint angles within
+/// anatomical ranges": no hyperextension, knee and hip >= 0, ankle >= -50
+/// degrees; no extreme flexion, ankle <= 45, knee <= 145, hip <= 130, toe
+/// >= -70 degrees). The toe's flexion limit is 0: flexing the toe rotates the
+/// foot into the floor (jumper-model.md, q1 > 0 puts the heel below the floor).
+pub const JOINT_RANGES: [JointRange; 4] = [
+    JointRange {
+        extension_deg: -70.0,
+        flexion_deg: 0.0,
+    },
+    JointRange {
+        extension_deg: -50.0,
+        flexion_deg: 45.0,
+    },
+    JointRange {
+        extension_deg: 0.0,
+        flexion_deg: 145.0,
+    },
+    JointRange {
+        extension_deg: 0.0,
+        flexion_deg: 130.0,
+    },
+];
+
+/// How far past a limit a joint must go to count, degrees: well above the
+/// round-off and integration error of a joint held at its limit (about 1e-6
+/// degrees), well below anything visible in the plots.
+pub const LIMIT_TOLERANCE_DEG: f64 = 0.01;
+
+/// Which side of a joint's range.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LimitKind {
+    Hyperextension,
+    Hyperflexion,
+}
+
+/// One limit watched during a simulation (an event function of the angle).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LimitCheck {
+    /// Joint index (toe 0, ankle 1, knee 2, hip 3).
+    pub joint: usize,
+    pub kind: LimitKind,
+    /// The limit, rad.
+    pub limit: f64,
+}
+
+impl LimitCheck {
+    /// Positive inside the range (with the tolerance), zero on the edge,
+    /// negative past it.
+    #[inline]
+    pub fn margin(&self, q: f64) -> f64 {
+        let tol = LIMIT_TOLERANCE_DEG.to_radians();
+        match self.kind {
+            LimitKind::Hyperextension => q - (self.limit - tol),
+            LimitKind::Hyperflexion => (self.limit + tol) - q,
+        }
+    }
+}
+
+/// The limits watched with these passive torques: every joint's
+/// hyperextension and flexion limits of [`JOINT_RANGES`], except that the
+/// toe's flexion limit (the foot rotating into the floor) is watched only
+/// with the ground torque off: with it on, the small penetration is how the
+/// contact model pushes back.
+pub fn limit_checks(passive: &passive::Passive) -> Vec<LimitCheck> {
+    let mut checks = Vec::with_capacity(2 * JOINT_RANGES.len());
+    for (joint, range) in JOINT_RANGES.iter().enumerate() {
+        checks.push(LimitCheck {
+            joint,
+            kind: LimitKind::Hyperextension,
+            limit: range.extension_deg.to_radians(),
+        });
+        if joint == passive::TOE && passive.ground.is_some() {
+            continue;
+        }
+        checks.push(LimitCheck {
+            joint,
+            kind: LimitKind::Hyperflexion,
+            limit: range.flexion_deg.to_radians(),
+        });
+    }
+    checks
+}
+
+/// A joint that went past a limit.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LimitViolation {
+    pub joint: &'static str,
+    pub limit_deg: f64,
+    /// First time past the limit, s.
+    pub time: f64,
+    /// The most extreme angle in the time series (or at the crossing), degrees.
+    pub extreme_deg: f64,
+}
+
+/// The numbers the lab reports, and a few more.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    /// Seed Eq. 4, m above standing.
+    pub max_jump_height: f64,
+    /// Time of the last sample, s (the duration unless the simulation failed).
+    pub final_time: f64,
+    /// Mass-centre height H(tf), m.
+    pub final_height: f64,
+    /// Hdot(tf), m/s.
+    pub final_vertical_velocity: f64,
+    /// H at q = 0, m.
+    pub standing_height: f64,
+    /// F_N(tf), N.
+    pub final_normal_force: f64,
+    /// F_T(tf), N.
+    pub final_tangential_force: f64,
+    /// Smallest F_N over the time series, N.
+    pub min_normal_force: f64,
+    pub min_normal_force_time: f64,
+    /// Largest F_N over the time series, N.
+    pub max_normal_force: f64,
+    pub max_normal_force_time: f64,
+    /// Body weight m_total g, N.
+    pub body_weight: f64,
+    /// First time F_N reaches zero before the end (located on the dense
+    /// output), s; 0 if it starts at or below zero.
+    pub takeoff_time: Option<f64>,
+    pub hyperextension: Vec<LimitViolation>,
+    pub hyperflexion: Vec<LimitViolation>,
+}
+
+/// Event index of the F_N = 0 event in [`crate::simulate`] (limit checks follow).
+pub const NORMAL_FORCE_EVENT: usize = 0;
+
+/// The summary of `samples` (at least one), with the located `events`
+/// (event index, time): index [`NORMAL_FORCE_EVENT`] is F_N falling through
+/// zero, index `1 + i` is `limits[i]` crossed.
+pub fn summarize(
+    jumper: &Jumper,
+    samples: &[Sample],
+    events: &[(usize, f64)],
+    limits: &[LimitCheck],
+) -> Summary {
+    let model = jumper.model();
+    let body_weight = model.total_mass() * model.params().g;
+    let nan = f64::NAN;
+    let last = samples.last();
+    let (final_time, h, hdot, fn_end, ft_end) = last.map_or((0.0, nan, nan, nan, nan), |s| {
+        (
+            s.t,
+            s.com[1],
+            s.com_velocity[1],
+            s.normal_force,
+            s.tangential_force,
+        )
+    });
+    let extreme = |better: fn(f64, f64) -> bool| {
+        samples.iter().fold((nan, nan), |(best, tb), s| {
+            if best.is_nan() || better(s.normal_force, best) {
+                (s.normal_force, s.t)
+            } else {
+                (best, tb)
+            }
+        })
+    };
+    let (min_f, min_t) = extreme(|a, b| a < b);
+    let (max_f, max_t) = extreme(|a, b| a > b);
+    let takeoff_time = match samples.first() {
+        Some(s) if s.normal_force <= 0.0 => Some(s.t),
+        _ => events
+            .iter()
+            .find(|&&(i, t)| i == NORMAL_FORCE_EVENT && t < final_time)
+            .map(|&(_, t)| t),
+    };
+    let mut hyperextension = Vec::new();
+    let mut hyperflexion = Vec::new();
+    for (i, check) in limits.iter().enumerate() {
+        if let Some(v) = violation(check, 1 + i, samples, events) {
+            match check.kind {
+                LimitKind::Hyperextension => hyperextension.push(v),
+                LimitKind::Hyperflexion => hyperflexion.push(v),
+            }
+        }
+    }
+    Summary {
+        max_jump_height: jumper.jump_height(h, hdot),
+        final_time,
+        final_height: h,
+        final_vertical_velocity: hdot,
+        standing_height: jumper.standing_height(),
+        final_normal_force: fn_end,
+        final_tangential_force: ft_end,
+        min_normal_force: min_f,
+        min_normal_force_time: min_t,
+        max_normal_force: max_f,
+        max_normal_force_time: max_t,
+        body_weight,
+        takeoff_time,
+        hyperextension,
+        hyperflexion,
+    }
+}
+
+/// The first crossing of `check` (already past it at the start counts at t0).
+fn violation(
+    check: &LimitCheck,
+    event: usize,
+    samples: &[Sample],
+    events: &[(usize, f64)],
+) -> Option<LimitViolation> {
+    let first = samples.first()?;
+    let time = if check.margin(first.q[check.joint]) < 0.0 {
+        first.t
+    } else {
+        events.iter().find(|&&(i, _)| i == event)?.1
+    };
+    let angles = samples.iter().map(|s| s.q[check.joint]);
+    let extreme = match check.kind {
+        LimitKind::Hyperextension => angles.fold(check.limit, f64::min),
+        LimitKind::Hyperflexion => angles.fold(check.limit, f64::max),
+    };
+    Some(LimitViolation {
+        joint: CURVES[check.joint],
+        limit_deg: check.limit.to_degrees(),
+        time,
+        extreme_deg: extreme.to_degrees(),
+    })
+}
+
+impl Summary {
+    /// The human-readable report of `jumper simulate`.
+    pub fn to_text(&self) -> String {
+        let mut s = String::new();
+        let bw = self.body_weight;
+        let _ = writeln!(
+            s,
+            "max jump height      {:>10.4} m   (H(tf) {:.4} m, Hdot(tf) {:+.4} m/s, standing {:.4} m)",
+            self.max_jump_height,
+            self.final_height,
+            self.final_vertical_velocity,
+            self.standing_height
+        );
+        let _ = writeln!(
+            s,
+            "final normal force   {:>10.2} N   ({:+.3} body weights)",
+            self.final_normal_force,
+            self.final_normal_force / bw
+        );
+        let _ = writeln!(
+            s,
+            "final tangential     {:>10.2} N",
+            self.final_tangential_force
+        );
+        let _ = writeln!(
+            s,
+            "min normal force     {:>10.2} N   at t = {:.3} s",
+            self.min_normal_force, self.min_normal_force_time
+        );
+        let _ = writeln!(
+            s,
+            "max normal force     {:>10.2} N   at t = {:.3} s ({:.2} body weights)",
+            self.max_normal_force,
+            self.max_normal_force_time,
+            self.max_normal_force / bw
+        );
+        match self.takeoff_time {
+            Some(t) => {
+                let _ = writeln!(s, "take-off (F_N = 0)   {t:>10.4} s");
+            }
+            None => {
+                let _ = writeln!(
+                    s,
+                    "take-off (F_N = 0)         none before t = {:.3} s",
+                    self.final_time
+                );
+            }
+        }
+        for (label, list) in [
+            ("hyperextension", &self.hyperextension),
+            ("hyperflexion", &self.hyperflexion),
+        ] {
+            if list.is_empty() {
+                let _ = writeln!(s, "{label:<20} none");
+            }
+            for v in list {
+                let _ = writeln!(
+                    s,
+                    "{label:<20} {} past {:.1} deg at t = {:.4} s (extreme {:.2} deg)",
+                    v.joint, v.limit_deg, v.time, v.extreme_deg
+                );
+            }
+        }
+        s
+    }
+}
