@@ -278,6 +278,15 @@ fn main() {
     if let Some(v) = env("BDF_MAXORDER") {
         config.max_order = v as usize;
     }
+    if let Some(v) = env("BDF_DGMAX") {
+        config.max_gamma_change = v;
+    }
+    if let Some(v) = env("BDF_MSBP") {
+        config.lu_refresh_steps = v as usize;
+    }
+    if let Some(v) = env("BDF_MSBJ") {
+        config.jac_refresh_steps = v as usize;
+    }
     if env("BDF_PLAIN").is_some() {
         config.kappa = [0.0; 6];
     }

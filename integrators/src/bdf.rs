@@ -882,13 +882,17 @@ where
                 || gamma_change > self.settings.max_gamma_change
                 || self.steps_since_lu >= self.settings.lu_refresh_steps
             {
-                if !self.jac_current
-                    && (!self.jac_valid || self.steps_since_jac >= self.settings.jac_refresh_steps)
+                if !self.jac_valid
+                    || (!self.jac_current
+                        && self.steps_since_jac >= self.settings.jac_refresh_steps)
                 {
                     self.evaluate_jacobian(problem, t_new);
                 }
                 if !self.factor_newton_matrix(c) {
                     if self.jac_current {
+                        // A singular or non-finite J at this point must not be
+                        // reused after the step is cut: evaluate afresh next time.
+                        self.jac_valid = false;
                         return Newton::Failed;
                     }
                     self.evaluate_jacobian(problem, t_new);
@@ -1074,7 +1078,13 @@ where
 
             problem.rhs(t_new, &self.y_predict, &mut self.f_predict);
             self.stats.rhs_evals += 1;
-            let newton = self.newton_with_refresh(problem, t_new, c);
+            // A non-finite f at the predictor fails the attempt before it can
+            // poison the Jacobian (finite differences start from f_predict).
+            let newton = if all_finite(&self.f_predict) {
+                self.newton_with_refresh(problem, t_new, c)
+            } else {
+                Newton::Failed
+            };
             let iterations = match newton {
                 Newton::Converged { iterations } => iterations,
                 Newton::Failed => {

@@ -564,3 +564,44 @@ fn fixed_size_steps_do_not_allocate() {
         bdf.stats().accepted_steps
     );
 }
+
+/// y' = -y, but f is NaN beyond t = 0.5: every Newton iteration past there fails.
+struct PoisonedAfterHalf;
+
+impl OdeProblem<Const<1>> for PoisonedAfterHalf {
+    fn dim(&self) -> Const<1> {
+        Const
+    }
+    fn rhs(&mut self, t: f64, y: &OVector<f64, Const<1>>, dy: &mut OVector<f64, Const<1>>) {
+        dy[0] = if t > 0.5 { f64::NAN } else { -y[0] };
+    }
+}
+
+#[test]
+fn repeated_newton_failure_is_a_typed_error() {
+    let mut problem = PoisonedAfterHalf;
+    let options = Options::with_tol(1e-6, 1e-6);
+    let mut bdf = Bdf::new(
+        &mut problem,
+        0.0,
+        SVector::<f64, 1>::new(1.0),
+        1.0,
+        &options,
+    )
+    .unwrap();
+    let err = loop {
+        if let Err(e) = bdf.step(&mut problem) {
+            break e;
+        }
+    };
+    assert!(
+        matches!(
+            err,
+            FailureKind::NewtonFailure | FailureKind::StepSizeTooSmall { .. }
+        ),
+        "{err:?}"
+    );
+    assert!(bdf.t() <= 0.5 && bdf.t() > 0.49, "{err:?} at {}", bdf.t());
+    assert!(bdf.y()[0].is_finite());
+    assert!((bdf.y()[0] - (-bdf.t()).exp()).abs() < 1e-4);
+}
