@@ -70,7 +70,12 @@ impl JumperApp {
                 self.playback(ui);
             });
             ui.separator();
-            ui.vertical(|ui| self.report(ui));
+            ui.vertical(|ui| {
+                egui::ScrollArea::vertical()
+                    .id_salt("report-scroll")
+                    .auto_shrink([false, false])
+                    .show(ui, |ui| self.report(ui));
+            });
         });
     }
 
@@ -210,6 +215,17 @@ impl JumperApp {
                 ui.end_row();
                 ui.label("Final tangential force");
                 ui.label(big(format!("{:.2} N", s.final_tangential_force)));
+                ui.end_row();
+                let start = run
+                    .plots
+                    .height
+                    .first()
+                    .map(|p| p.y)
+                    .unwrap_or(s.standing_height);
+                ui.label("Start height vs standing").on_hover_text(
+                    "H(0) - H_standing: a still squat scores this as its jump height",
+                );
+                ui.label(RichText::new(format!("{:.4} m", start - s.standing_height)).monospace());
                 ui.end_row();
                 ui.label("Minimum normal force");
                 ui.label(RichText::new(format!("{:.1} N", s.min_normal_force)).monospace());

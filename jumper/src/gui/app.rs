@@ -185,6 +185,7 @@ impl JumperApp {
         app.file_field = path.display().to_string();
         app.perform(Action::Load);
         app.history = History::default();
+        app.previous = None;
         app
     }
 
@@ -482,7 +483,7 @@ impl JumperApp {
             ui.label(RichText::new(self.title()).strong().size(15.0));
             if self.is_dirty() {
                 ui.label(RichText::new("* unsaved changes").color(Color32::from_rgb(230, 150, 40)));
-            } else {
+            } else if self.current_file.is_some() {
                 ui.label(RichText::new("saved").weak());
             }
             ui.separator();

@@ -145,7 +145,10 @@ pub fn write_report(path: &Path, run: &Run, settings_file: &str) -> Result<(), S
 
     // Joint angles.
     {
-        let (lo, hi) = bounds(run.q.iter().flat_map(|q| q.iter().map(|v| v.to_degrees())));
+        let (lo, hi) = bounds(
+            run.q.iter().flat_map(|q| q.iter().map(|v| v.to_degrees())),
+            5.0,
+        );
         let mut chart = ChartBuilder::on(&areas[0])
             .caption("Joint angles (deg)", ("sans-serif", 20))
             .margin(12)
@@ -181,7 +184,7 @@ pub fn write_report(path: &Path, run: &Run, settings_file: &str) -> Result<(), S
     {
         let fnn = run.plots.normal_force.iter().map(|p| p.y);
         let ft = run.plots.tangential_force.iter().map(|p| p.y);
-        let (lo, hi) = bounds(fnn.chain(ft).chain([0.0]));
+        let (lo, hi) = bounds(fnn.chain(ft).chain([0.0]), 20.0);
         let mut chart = ChartBuilder::on(&areas[1])
             .caption("Ground reaction forces (N)", ("sans-serif", 20))
             .margin(12)
@@ -218,7 +221,7 @@ pub fn write_report(path: &Path, run: &Run, settings_file: &str) -> Result<(), S
     }
     // Mass-centre height.
     {
-        let (lo, hi) = bounds(run.plots.height.iter().map(|p| p.y));
+        let (lo, hi) = bounds(run.plots.height.iter().map(|p| p.y), 0.05);
         let mut chart = ChartBuilder::on(&areas[2])
             .caption("Mass-centre height (m)", ("sans-serif", 20))
             .margin(12)
@@ -246,7 +249,7 @@ pub fn write_report(path: &Path, run: &Run, settings_file: &str) -> Result<(), S
             .iter()
             .map(|n| super::torque_editor::curve_points(c.duration, n))
             .collect();
-        let (lo, hi) = bounds(curves.iter().flatten().map(|p| p[1]).chain([0.0]));
+        let (lo, hi) = bounds(curves.iter().flatten().map(|p| p[1]).chain([0.0]), 10.0);
         let mut chart = ChartBuilder::on(&areas[3])
             .caption("Control torques (N m)", ("sans-serif", 20))
             .margin(12)
@@ -293,7 +296,7 @@ pub fn write_report(path: &Path, run: &Run, settings_file: &str) -> Result<(), S
 }
 
 /// A padded range over finite values (never empty).
-fn bounds(values: impl Iterator<Item = f64>) -> (f64, f64) {
+fn bounds(values: impl Iterator<Item = f64>, min_pad: f64) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for v in values.filter(|v| v.is_finite()) {
         lo = lo.min(v);
@@ -302,6 +305,6 @@ fn bounds(values: impl Iterator<Item = f64>) -> (f64, f64) {
     if !lo.is_finite() {
         return (-1.0, 1.0);
     }
-    let pad = ((hi - lo) * 0.08).max(1e-3 * hi.abs().max(1.0));
+    let pad = ((hi - lo) * 0.08).max(min_pad);
     (lo - pad, hi + pad)
 }

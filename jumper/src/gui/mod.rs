@@ -119,6 +119,9 @@ pub fn run(options: GuiOptions) -> Result<(), GuiError> {
 struct Window {
     app: JumperApp,
     smoke: Option<(Instant, Duration)>,
+    /// Smoke mode: export the report and window images here once (the
+    /// environment variable `JUMPER_SMOKE_EXPORT_DIR`, for CI).
+    smoke_export: Option<PathBuf>,
     frames: u64,
     title: String,
 }
@@ -138,9 +141,13 @@ impl Window {
             app.perform(Action::Animate);
             app.anim.speed = 0.25;
         }
+        let smoke_export = smoke
+            .and(std::env::var_os("JUMPER_SMOKE_EXPORT_DIR"))
+            .map(PathBuf::from);
         Self {
             app,
             smoke,
+            smoke_export,
             frames: 0,
             title: String::new(),
         }
@@ -183,12 +190,22 @@ impl eframe::App for Window {
             if !self.app.anim.playing {
                 self.app.perform(Action::Animate);
             }
+            if start.elapsed() >= Duration::from_secs(3)
+                && let Some(dir) = self.smoke_export.take()
+            {
+                self.app.export_field = dir.join("report.png").display().to_string();
+                self.app.perform(Action::ExportReport);
+                self.app.perform(Action::ExportWindow);
+            }
             if start.elapsed() >= limit {
                 println!(
                     "smoke: window up for {:.1} s, {} frames drawn; closing",
                     start.elapsed().as_secs_f64(),
                     self.frames
                 );
+                for m in &self.app.messages {
+                    println!("smoke: message: {}", m.text);
+                }
                 self.app.quit = QuitState::Quit;
             }
             ctx.request_repaint_after(Duration::from_millis(30));

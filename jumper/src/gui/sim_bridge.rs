@@ -20,6 +20,9 @@ pub const NEAR_ZERO_FRACTION: f64 = 0.02;
 /// hundred, low enough that absurd torques fail in well under a second.
 pub const MAX_STEPS: usize = 20_000;
 
+/// Longest simulation the window runs (s): the lab's is 0.5 s.
+pub const MAX_DURATION: f64 = 60.0;
+
 /// The report numbers of one simulation ([`crate::summary::Summary`]).
 pub use crate::summary::Summary;
 
@@ -106,6 +109,13 @@ pub fn initialize(model: &Model, settings: &Settings) -> Result<Settings, String
 
 /// Simulates `settings` and builds the plot data.
 pub fn simulate(model: &Model, settings: &Settings) -> Result<Run, String> {
+    let d = settings.controls.duration;
+    if !(d.is_finite() && d > 0.0 && d <= MAX_DURATION) {
+        return Err(format!(
+            "the duration {d} s is outside what the simulator shows (up to {MAX_DURATION} s); \
+             `jumper simulate` runs any duration"
+        ));
+    }
     let start = Instant::now();
     let jumper = Jumper::with_model(model.clone(), settings).map_err(|e| e.to_string())?;
     let options = SimOptions {
