@@ -1,0 +1,379 @@
+//! Simulation: energy balance, ground reaction, integrator agreement,
+//! accuracy of the default tolerances, failures as values.
+
+use integrators::{Atol, Method, OdeProblem, Options, Output, solve_ivp};
+use jumper::eom::Model;
+use jumper::passive::GroundContact;
+use jumper::settings::{Pose, Settings};
+use jumper::simulate::{
+    Integrator, Jumper, SimErrorKind, SimOptions, SimResult, State, simulate, simulate_jumper,
+};
+use jumper::statics::initial_settings;
+use nalgebra::{Const, SVector};
+
+/// The example push-offs of `examples/settings` (statically initialized
+/// default squat, then a hand-made extension that jumps a little).
+fn push_off(ground: bool, ligament: bool) -> Settings {
+    let name = match (ground, ligament) {
+        (false, false) => "task1-no-passive",
+        (true, false) => "task3-ground",
+        (false, true) => "task5-ligament",
+        (true, true) => "task7-ground-ligament",
+    };
+    let path = format!(
+        "{}/examples/settings/{name}.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    Settings::load(&path).unwrap()
+}
+
+fn tight(integrator: Integrator) -> SimOptions {
+    SimOptions {
+        integrator,
+        rtol: 1e-12,
+        atol: 1e-13,
+        ..SimOptions::default()
+    }
+}
+
+/// Kinetic energy from the bodies' velocities (not from the mass matrix).
+fn kinetic_energy(model: &Model, q: &SVector<f64, 4>, u: &SVector<f64, 4>) -> f64 {
+    let p = model.params();
+    let masses = [p.m_foot, p.m_shank, p.m_thigh, p.m_trunk];
+    let inertias = [p.i_foot, p.i_shank, p.i_thigh, p.i_trunk];
+    model
+        .body_states(q, u)
+        .iter()
+        .zip(masses.iter().zip(inertias))
+        .map(|(b, (&m, i))| {
+            0.5 * m * b.com_velocity.norm_squared() + 0.5 * i * b.angular_velocity.powi(2)
+        })
+        .sum()
+}
+
+fn potential_energy(model: &Model, q: &SVector<f64, 4>) -> f64 {
+    model.total_mass() * model.params().g * model.com(q).y
+}
+
+/// The jumper's state plus the actuator work W = int -T . u dt as a ninth state.
+struct WithWork<'a>(&'a Jumper);
+
+impl OdeProblem<Const<9>> for WithWork<'_> {
+    fn dim(&self) -> Const<9> {
+        Const
+    }
+    fn rhs(&mut self, t: f64, y: &SVector<f64, 9>, dy: &mut SVector<f64, 9>) {
+        let x: State = y.fixed_rows::<8>(0).into_owned();
+        let e = self.0.evaluate(t, &x);
+        let u = x.fixed_rows::<4>(4);
+        dy.fixed_rows_mut::<4>(0).copy_from(&u);
+        dy.fixed_rows_mut::<4>(4).copy_from(&e.udot);
+        // Generalized force of an extension torque is -T (B = -I).
+        dy[8] = -e.actuator.dot(&u);
+    }
+}
+
+#[test]
+fn actuator_work_equals_the_change_of_mechanical_energy() {
+    let settings = push_off(false, false);
+    let jumper = Jumper::new(&settings).unwrap();
+    let model = jumper.model();
+    let mut y0 = SVector::<f64, 9>::zeros();
+    y0.fixed_rows_mut::<8>(0).copy_from(&jumper.initial_state());
+    let times: Vec<f64> = (0..=50).map(|i| i as f64 * 0.01).collect();
+    let options = Options {
+        rtol: 1e-11,
+        atol: Atol::Scalar(1e-12),
+        ..Options::default()
+    };
+    let sol = solve_ivp(
+        Method::Radau5,
+        &mut WithWork(&jumper),
+        0.0,
+        y0,
+        0.5,
+        &options,
+        Output::Times(times),
+        &mut [],
+    )
+    .unwrap();
+    let energy = |y: &SVector<f64, 9>| {
+        let q = y.fixed_rows::<4>(0).into_owned();
+        let u = y.fixed_rows::<4>(4).into_owned();
+        kinetic_energy(model, &q, &u) + potential_energy(model, &q)
+    };
+    let e0 = energy(&sol.y[0]);
+    let mut scale: f64 = 0.0;
+    for y in &sol.y {
+        scale = scale.max((energy(y) - e0).abs());
+    }
+    assert!(scale > 50.0, "the push-off should do real work: {scale} J");
+    for (t, y) in sol.t.iter().zip(&sol.y) {
+        let de = energy(y) - e0;
+        let w = y[8];
+        assert!(
+            (de - w).abs() < 1e-7 * scale,
+            "t = {t}: dE = {de} J, work = {w} J"
+        );
+    }
+}
+
+#[test]
+fn ground_reaction_is_mass_times_mass_centre_acceleration_plus_gravity() {
+    let settings = push_off(true, true);
+    let result = simulate(&settings, &tight(Integrator::Radau)).unwrap();
+    let model = Model::default();
+    let m = model.total_mass();
+    let g = model.params().g;
+    let s = &result.samples;
+    let h = s[1].t - s[0].t;
+    let mut worst: f64 = 0.0;
+    for i in 1..s.len() - 1 {
+        let a = |k: usize| (s[i + 1].com[k] - 2.0 * s[i].com[k] + s[i - 1].com[k]) / (h * h);
+        let f_t = m * a(0);
+        let f_n = m * (a(1) + g);
+        worst = worst
+            .max((f_t - s[i].tangential_force).abs())
+            .max((f_n - s[i].normal_force).abs());
+    }
+    // Central differences at h = 1 ms: truncation h^2/12 x'''' is well below 0.5 N here.
+    assert!(worst < 0.5, "largest difference {worst} N");
+    assert!(result.summary.max_normal_force > 1.2 * m * g);
+}
+
+fn close(a: f64, b: f64, scale: f64, tol: f64) -> bool {
+    (a - b).abs() <= tol * scale.max(a.abs()).max(b.abs())
+}
+
+/// The summary numbers agree to `tol`, relative (forces relative to body weight).
+fn assert_summaries_agree(a: &SimResult, b: &SimResult, tol: f64, what: &str) {
+    let (x, y) = (&a.summary, &b.summary);
+    let bw = x.body_weight;
+    let pairs = [
+        ("max_jump_height", x.max_jump_height, y.max_jump_height, 0.0),
+        ("final_height", x.final_height, y.final_height, 0.0),
+        (
+            "final_vertical_velocity",
+            x.final_vertical_velocity,
+            y.final_vertical_velocity,
+            0.0,
+        ),
+        (
+            "final_normal_force",
+            x.final_normal_force,
+            y.final_normal_force,
+            bw,
+        ),
+        (
+            "final_tangential_force",
+            x.final_tangential_force,
+            y.final_tangential_force,
+            bw,
+        ),
+        (
+            "min_normal_force",
+            x.min_normal_force,
+            y.min_normal_force,
+            bw,
+        ),
+        (
+            "max_normal_force",
+            x.max_normal_force,
+            y.max_normal_force,
+            bw,
+        ),
+    ];
+    for (name, p, q, scale) in pairs {
+        assert!(close(p, q, scale, tol), "{what}: {name} {p} vs {q}");
+    }
+    match (x.takeoff_time, y.takeoff_time) {
+        (Some(p), Some(q)) => assert!((p - q).abs() < tol, "{what}: takeoff {p} vs {q}"),
+        (None, None) => {}
+        other => panic!("{what}: takeoff {other:?}"),
+    }
+    let joints = |v: &[jumper::summary::LimitViolation]| -> Vec<&str> {
+        v.iter().map(|l| l.joint).collect()
+    };
+    assert_eq!(
+        joints(&x.hyperextension),
+        joints(&y.hyperextension),
+        "{what}"
+    );
+    assert_eq!(joints(&x.hyperflexion), joints(&y.hyperflexion), "{what}");
+}
+
+#[test]
+fn radau_bdf_and_dopri_agree_on_a_jump_without_passive_torques() {
+    let settings = push_off(false, false);
+    let jumper = Jumper::new(&settings).unwrap();
+    let reference = simulate_jumper(&jumper, &tight(Integrator::Radau)).unwrap();
+    assert!(
+        reference.summary.max_jump_height > 0.0,
+        "{:?}",
+        reference.summary
+    );
+    for integrator in Integrator::ALL {
+        let r = simulate_jumper(
+            &jumper,
+            &SimOptions {
+                integrator,
+                ..SimOptions::default()
+            },
+        )
+        .unwrap();
+        assert_summaries_agree(&r, &reference, 1e-6, integrator.name());
+    }
+}
+
+#[test]
+fn default_tolerances_are_accurate_to_1e_6() {
+    for (ground, ligament) in [(false, false), (true, true)] {
+        let settings = push_off(ground, ligament);
+        let jumper = Jumper::new(&settings).unwrap();
+        let default = simulate_jumper(&jumper, &SimOptions::default()).unwrap();
+        let reference = simulate_jumper(&jumper, &tight(Integrator::Radau)).unwrap();
+        assert_summaries_agree(&default, &reference, 1e-6, "default vs tight");
+    }
+}
+
+#[test]
+fn output_grid_is_the_step_and_ends_at_the_duration() {
+    let settings = push_off(false, false);
+    let r = simulate(&settings, &SimOptions::default()).unwrap();
+    assert_eq!(r.samples.len(), 501);
+    assert_eq!(r.samples[0].t, 0.0);
+    assert_eq!(r.samples.last().unwrap().t, 0.5);
+    let r = simulate(
+        &settings,
+        &SimOptions {
+            output_step: 0.003,
+            ..SimOptions::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(r.samples.last().unwrap().t, 0.5);
+    assert!((r.samples[1].t - 0.003).abs() < 1e-15);
+}
+
+#[test]
+fn jump_height_follows_seed_equation_4() {
+    let settings = push_off(false, false);
+    let r = simulate(&settings, &SimOptions::default()).unwrap();
+    let s = &r.summary;
+    let g = Model::default().params().g;
+    let v = s.final_vertical_velocity;
+    let want = s.final_height + v.signum() * v * v / (2.0 * g) - s.standing_height;
+    assert_eq!(s.max_jump_height, want);
+    assert!((s.standing_height - 1.0743).abs() < 1e-4);
+}
+
+#[test]
+fn takeoff_is_located_where_the_normal_force_crosses_zero() {
+    // The example push-off pulls on the floor (F_N < 0) before the end.
+    let settings = push_off(false, false);
+    let jumper = Jumper::new(&settings).unwrap();
+    let r = simulate_jumper(&jumper, &SimOptions::default()).unwrap();
+    let t = r.summary.takeoff_time.expect("takes off");
+    assert!(t > 0.0 && t < 0.5);
+    // F_N at the located time is zero to round-off relative to body weight,
+    // evaluated independently from the tight run's samples around it.
+    let fine = simulate_jumper(
+        &jumper,
+        &SimOptions {
+            output_step: 1e-4,
+            ..tight(Integrator::Radau)
+        },
+    )
+    .unwrap();
+    let i = fine
+        .samples
+        .iter()
+        .position(|s| s.normal_force <= 0.0)
+        .unwrap();
+    assert!(fine.samples[i - 1].t <= t + 1e-9 && t <= fine.samples[i].t + 1e-9);
+}
+
+#[test]
+fn hyperextension_is_reported_with_its_time() {
+    // Strong knee extension with ligaments off drives the knee past 0.
+    let mut settings = initial_settings(&Model::default(), Pose::default(), false, false).unwrap();
+    for node in settings.controls.knee.iter_mut() {
+        *node += 400.0;
+    }
+    let r = simulate(&settings, &SimOptions::default()).unwrap();
+    let knee = r
+        .summary
+        .hyperextension
+        .iter()
+        .find(|v| v.joint == "knee")
+        .expect("the knee hyperextends");
+    assert!(knee.time > 0.0 && knee.time < 0.5);
+    assert!(knee.extreme_deg < 0.0);
+    // The first sample after the reported time is past the limit.
+    let s = r.samples.iter().find(|s| s.t >= knee.time).unwrap();
+    assert!(s.q[2] < 0.0, "{}", s.q[2]);
+}
+
+#[test]
+fn step_budget_failure_keeps_the_partial_time_series() {
+    let settings = push_off(false, false);
+    let options = SimOptions {
+        max_steps: 20,
+        ..SimOptions::default()
+    };
+    let e = simulate(&settings, &options).unwrap_err();
+    assert!(matches!(e.kind, SimErrorKind::Integration(_)), "{e}");
+    let partial = e.partial.as_ref().expect("partial result");
+    assert!(!partial.samples.is_empty());
+    assert!(e.t > 0.0 && e.t < 0.5);
+    assert!(partial.summary.final_time <= e.t);
+    assert!(e.to_string().contains("t = "), "{e}");
+}
+
+#[test]
+fn overflowing_passive_torque_is_a_typed_error() {
+    let mut settings = initial_settings(&Model::default(), Pose::default(), true, false).unwrap();
+    settings.passive.ground_contact = Some(GroundContact {
+        stiffness: 1e308,
+        damping: 1e308,
+    });
+    // Less toe torque than needed: the heel goes into the floor.
+    for node in settings.controls.toe.iter_mut() {
+        *node -= 50.0;
+    }
+    match simulate(&settings, &SimOptions::default()) {
+        Err(e) => {
+            assert!(
+                matches!(
+                    e.kind,
+                    SimErrorKind::NonFiniteTorque(_) | SimErrorKind::Integration(_)
+                ),
+                "{e}"
+            );
+            assert!(e.partial.is_some());
+        }
+        Ok(r) => panic!("expected a failure, got {:?}", r.summary),
+    }
+}
+
+#[test]
+fn bad_options_are_errors_not_panics() {
+    let settings = push_off(false, false);
+    for options in [
+        SimOptions {
+            rtol: -1.0,
+            ..SimOptions::default()
+        },
+        SimOptions {
+            atol: f64::NAN,
+            ..SimOptions::default()
+        },
+        SimOptions {
+            output_step: 0.0,
+            ..SimOptions::default()
+        },
+    ] {
+        let e = simulate(&settings, &options).unwrap_err();
+        assert!(matches!(e.kind, SimErrorKind::InvalidOptions(_)), "{e}");
+    }
+}
