@@ -15,3 +15,7 @@ pub mod simulate;
 pub mod spline;
 pub mod statics;
 pub mod summary;
+
+/// The interactive simulator (feature `gui`, on by default).
+#[cfg(feature = "gui")]
+pub mod gui;

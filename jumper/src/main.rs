@@ -36,6 +36,15 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Open the interactive simulator (the default when no command is given).
+    Gui {
+        /// A settings file to load at start.
+        #[arg(long, value_name = "FILE")]
+        settings: Option<std::path::PathBuf>,
+        /// Close the window by itself after N seconds (smoke test of the display).
+        #[arg(long, value_name = "N")]
+        smoke_seconds: Option<f64>,
+    },
     /// Simulate a settings file over its duration and print the summary.
     Simulate(jumper::cli::SimulateArgs),
     /// Write a statically initialized settings file: every control node set
@@ -49,14 +58,37 @@ fn main() -> ExitCode {
         Some(Command::Eom { q, u, json }) => run_eom(&q, u.as_deref(), json),
         Some(Command::Simulate(args)) => jumper::cli::run_simulate(&args),
         Some(Command::Init(args)) => jumper::cli::run_init(&args),
-        None => {
-            eprintln!(
-                "The interactive simulator is not built yet; use the command line:\n  \
-                 jumper eom --q 0,0.5236,1.3963,1.5708 --u 0,0,0,0\n  jumper --help"
-            );
+        Some(Command::Gui {
+            settings,
+            smoke_seconds,
+        }) => run_gui(settings, smoke_seconds),
+        None => run_gui(None, None),
+    }
+}
+
+/// Opens the interactive simulator; without a display, says what to use instead.
+#[cfg(feature = "gui")]
+fn run_gui(settings: Option<std::path::PathBuf>, smoke_seconds: Option<f64>) -> ExitCode {
+    let options = jumper::gui::GuiOptions {
+        settings,
+        smoke_seconds,
+    };
+    match jumper::gui::run(options) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
             ExitCode::from(2)
         }
     }
+}
+
+#[cfg(not(feature = "gui"))]
+fn run_gui(_settings: Option<std::path::PathBuf>, _smoke_seconds: Option<f64>) -> ExitCode {
+    eprintln!(
+        "This jumper was built without the interactive simulator (feature `gui`).\n\
+         Use the command line: jumper simulate --settings FILE (see jumper --help)."
+    );
+    ExitCode::from(2)
 }
 
 /// Parses a 4-vector argument, naming the flag in the error.
