@@ -44,13 +44,13 @@ pub struct SimulateArgs {
     #[arg(long, default_value_t = Integrator::Radau, value_parser = parse_integrator)]
     pub integrator: Integrator,
     /// Relative tolerance of the integrator.
-    #[arg(long, default_value_t = DEFAULT_RTOL, value_name = "X")]
+    #[arg(long, default_value_t = DEFAULT_RTOL, value_name = "X", allow_hyphen_values = true)]
     pub rtol: f64,
     /// Absolute tolerance of the integrator (rad, rad/s).
-    #[arg(long, default_value_t = DEFAULT_ATOL, value_name = "X")]
+    #[arg(long, default_value_t = DEFAULT_ATOL, value_name = "X", allow_hyphen_values = true)]
     pub atol: f64,
     /// Output step of the time series, s.
-    #[arg(long, default_value_t = DEFAULT_OUTPUT_STEP, value_name = "SECONDS")]
+    #[arg(long, default_value_t = DEFAULT_OUTPUT_STEP, value_name = "SECONDS", allow_hyphen_values = true)]
     pub step: f64,
     /// Run the simulation N times and report the median wall time per
     /// simulation (each repetition really integrates).

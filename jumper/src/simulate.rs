@@ -21,8 +21,8 @@ use std::fmt;
 use std::io::{self, Write};
 
 use integrators::{
-    Atol, Direction, Event, FailureKind, Method, OdeProblem, Options, Output, Solution, Stats,
-    solve_ivp,
+    Atol, Direction, Event, FailureKind, Method, OdeProblem, Options, Output, Radau5, RadauConfig,
+    Solution, Stats, solve_ivp,
 };
 use nalgebra::{Const, SMatrix, SVector, Vector2};
 use serde::Serialize;
@@ -53,6 +53,14 @@ pub const DEFAULT_ATOL: f64 = 1e-9;
 pub const DEFAULT_OUTPUT_STEP: f64 = 1e-3;
 /// Step budget: a 0.5 s jump takes a few hundred steps at the default tolerances.
 pub const DEFAULT_MAX_STEPS: usize = 200_000;
+
+/// Radau's threshold on the Newton contraction rate above which the
+/// Jacobian is recomputed (RADAU5's WORK(3)). RADAU5's default 0.001 assumes
+/// a cheap Jacobian; here it is finite-differenced (8 right-hand sides), and
+/// 0.01 (the RADAU5 documentation's suggestion for expensive Jacobians is
+/// 0.1) cut the right-hand sides of the example jump from 1176 to 918 at the
+/// same accuracy.
+pub const RADAU_JACOBIAN_REUSE_THETA: f64 = 0.01;
 
 /// The integration method (`--integrator`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
@@ -232,12 +240,7 @@ impl Jumper {
         let terms = self.model.state_terms(&q, &u);
         let actuator = self.actuator_torques(t);
         let passive = self.passive_torques(&q, &u);
-        let e = &terms.eom;
-        let rhs = self.actuator_map * (actuator + passive) - e.coriolis - e.gravity;
-        let udot = match e.mass_matrix.cholesky() {
-            Some(ch) => ch.solve(&rhs),
-            None => Joints::repeat(f64::NAN),
-        };
+        let udot = self.udot(&terms, &actuator, &passive);
         let a_com = terms.com_jacobian * udot + terms.com_jdot_u;
         let ground_force =
             self.model.total_mass() * (a_com + Vector2::new(0.0, self.model.params().g));
@@ -248,6 +251,26 @@ impl Jumper {
             udot,
             ground_force,
         }
+    }
+
+    /// `u' = M^-1 (B (T + T_p) - c - g)`; NaN if M is not positive definite.
+    #[inline]
+    fn udot(&self, terms: &StateTerms, actuator: &Joints, passive: &Joints) -> Joints {
+        let e = &terms.eom;
+        let rhs = self.actuator_map * (actuator + passive) - e.coriolis - e.gravity;
+        solve_spd(&e.mass_matrix, &rhs).unwrap_or_else(|| Joints::repeat(f64::NAN))
+    }
+
+    /// The accelerations u' at `(t, y)` and the torques (the right-hand
+    /// side's path: no ground reaction).
+    #[inline]
+    pub fn accelerations(&self, t: f64, y: &State) -> (Joints, Joints, Joints) {
+        let q: Joints = y.fixed_rows::<NQ>(0).into_owned();
+        let u: Joints = y.fixed_rows::<NQ>(NQ).into_owned();
+        let terms = self.model.state_terms(&q, &u);
+        let actuator = self.actuator_torques(t);
+        let passive = self.passive_torques(&q, &u);
+        (self.udot(&terms, &actuator, &passive), actuator, passive)
     }
 
     /// The normal (vertical) ground force F_N at `(t, y)`, N.
@@ -281,14 +304,14 @@ impl<'a> JumperOde<'a> {
         }
     }
 
-    fn note_nonfinite(&mut self, t: f64, e: &Evaluation) {
+    fn note_nonfinite(&mut self, t: f64, actuator: &Joints, passive: &Joints) {
         if self.nonfinite.is_some() {
             return;
         }
         let find = |v: &Joints| v.iter().position(|x| !x.is_finite());
-        let hit = find(&e.actuator)
+        let hit = find(actuator)
             .map(|j| (j, TorqueSource::Actuator))
-            .or_else(|| find(&e.passive).map(|j| (j, TorqueSource::Passive)));
+            .or_else(|| find(passive).map(|j| (j, TorqueSource::Passive)));
         if let Some((j, source)) = hit {
             self.nonfinite = Some(NonFiniteTorque {
                 t,
@@ -306,14 +329,58 @@ impl OdeProblem<Const<NY>> for JumperOde<'_> {
 
     #[inline]
     fn rhs(&mut self, t: f64, y: &State, dy: &mut State) {
-        let e = self.jumper.evaluate(t, y);
+        let (udot, actuator, passive) = self.jumper.accelerations(t, y);
         dy.fixed_rows_mut::<NQ>(0)
             .copy_from(&y.fixed_rows::<NQ>(NQ));
-        dy.fixed_rows_mut::<NQ>(NQ).copy_from(&e.udot);
-        if !e.udot.iter().all(|x| x.is_finite()) {
-            self.note_nonfinite(t, &e);
+        dy.fixed_rows_mut::<NQ>(NQ).copy_from(&udot);
+        if !udot.iter().all(|x| x.is_finite()) {
+            self.note_nonfinite(t, &actuator, &passive);
         }
     }
+}
+
+/// Solves `m x = b` for a symmetric positive definite 4 x 4 `m` by Cholesky,
+/// unrolled on the stack; `None` if `m` is not positive definite (or not finite).
+#[inline]
+pub fn solve_spd(m: &SMatrix<f64, NQ, NQ>, b: &Joints) -> Option<Joints> {
+    let mut l = [[0.0; NQ]; NQ];
+    let mut inv_diag = [0.0; NQ];
+    for j in 0..NQ {
+        let mut d = m[(j, j)];
+        for k in 0..j {
+            d -= l[j][k] * l[j][k];
+        }
+        if !(d > 0.0 && d.is_finite()) {
+            return None;
+        }
+        let ljj = d.sqrt();
+        l[j][j] = ljj;
+        inv_diag[j] = 1.0 / ljj;
+        for i in j + 1..NQ {
+            let mut s = m[(i, j)];
+            for k in 0..j {
+                s -= l[i][k] * l[j][k];
+            }
+            l[i][j] = s * inv_diag[j];
+        }
+    }
+    // L z = b, then L^T x = z.
+    let mut x = [0.0; NQ];
+    for i in 0..NQ {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= l[i][k] * x[k];
+        }
+        x[i] = s * inv_diag[i];
+    }
+    for i in (0..NQ).rev() {
+        let mut s = x[i];
+        for k in i + 1..NQ {
+            s -= l[k][i] * x[k];
+        }
+        x[i] = s * inv_diag[i];
+    }
+    Some(Joints::from(x))
 }
 
 /// One sample of the time series.
@@ -555,16 +622,34 @@ pub fn simulate_jumper(jumper: &Jumper, options: &SimOptions) -> Result<SimResul
         max_steps: options.max_steps,
     };
     let mut ode = JumperOde::new(jumper);
-    let outcome = solve_ivp(
-        options.integrator.method(),
-        &mut ode,
-        0.0,
-        y0,
-        duration,
-        &integrator_options,
-        Output::Times(output_times(duration, options.output_step)),
-        &mut events,
-    );
+    let output = Output::Times(output_times(duration, options.output_step));
+    let outcome = match options.integrator {
+        Integrator::Radau => {
+            let config = RadauConfig {
+                jacobian_reuse_theta: RADAU_JACOBIAN_REUSE_THETA,
+                ..RadauConfig::default()
+            };
+            match Radau5::with_config(&mut ode, 0.0, y0, duration, &integrator_options, config) {
+                Ok(stepper) => integrators::solve(stepper, &mut ode, output, &mut events),
+                Err(kind) => {
+                    return Err(SimError::new(
+                        SimErrorKind::InvalidOptions(kind.to_string()),
+                        0.0,
+                    ));
+                }
+            }
+        }
+        other => solve_ivp(
+            other.method(),
+            &mut ode,
+            0.0,
+            y0,
+            duration,
+            &integrator_options,
+            output,
+            &mut events,
+        ),
+    };
     drop(events);
     match outcome {
         Ok(solution) => Ok(result_of(jumper, options, &limits, &solution)),

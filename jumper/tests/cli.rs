@@ -1,0 +1,235 @@
+//! The `init` and `simulate` commands, run as the built binary.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+use jumper::eom::Model;
+use jumper::passive::Passive;
+use jumper::settings::Settings;
+use jumper::statics::static_torques;
+
+fn jumper() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_jumper"))
+}
+
+/// A fresh scratch directory under the target directory.
+fn scratch(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("cli-{name}"));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn example(name: &str) -> String {
+    format!(
+        "{}/examples/settings/{name}.toml",
+        env!("CARGO_MANIFEST_DIR")
+    )
+}
+
+#[test]
+fn init_prints_static_settings_that_load_back() {
+    let out = jumper()
+        .args([
+            "init",
+            "--ankle",
+            "25",
+            "--knee",
+            "70",
+            "--hip",
+            "80",
+            "--ligament",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    let settings = Settings::from_toml_str(&text, "stdout").unwrap();
+    assert_eq!(settings.pose.ankle, 25.0);
+    assert!(settings.passive.ligament && !settings.passive.ground);
+    let want = static_torques(
+        &Model::default(),
+        &Passive::reference(false, true),
+        settings.pose.q0(),
+    )
+    .unwrap();
+    for (curve, t) in settings.controls.curves().into_iter().zip(want) {
+        assert!(curve.iter().all(|&x| x == t), "{curve:?} vs {t}");
+    }
+}
+
+#[test]
+fn init_writes_a_file_that_round_trips_and_stays_still() {
+    let dir = scratch("init");
+    let path = dir.join("still.toml");
+    let out = jumper()
+        .args(["init", "--ground", "-o"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let settings = Settings::load(&path).unwrap();
+    assert_eq!(
+        Settings::from_toml_str(&settings.to_toml_string(), "again").unwrap(),
+        settings
+    );
+    let out = jumper()
+        .args(["simulate", "--json", "--settings"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let weight = Model::default().total_mass() * Model::default().params().g;
+    let f = v["final_normal_force"].as_f64().unwrap();
+    assert!((f - weight).abs() < 1e-6 * weight, "{f}");
+    assert!(v["takeoff_time"].is_null());
+}
+
+#[test]
+fn simulate_json_has_the_summary_keys_and_integrator_statistics() {
+    let out = jumper()
+        .args(["simulate", "--json", "--integrator", "bdf", "--settings"])
+        .arg(example("task1-no-passive"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in [
+        "max_jump_height",
+        "final_normal_force",
+        "final_tangential_force",
+        "min_normal_force",
+        "takeoff_time",
+        "hyperextension",
+        "hyperflexion",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key}: {v}");
+    }
+    let stats = &v["integrator"];
+    assert_eq!(stats["integrator"], "bdf");
+    for key in [
+        "accepted_steps",
+        "rejected_steps",
+        "rhs_evals",
+        "jacobian_evals",
+    ] {
+        assert!(
+            stats[key].as_u64().is_some(),
+            "missing integrator.{key}: {v}"
+        );
+    }
+    assert!(v["max_jump_height"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn simulate_prints_a_readable_summary_and_times_repetitions() {
+    let out = jumper()
+        .args(["simulate", "--repeat", "3", "--settings"])
+        .arg(example("task7-ground-ligament"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    for needle in [
+        "max jump height",
+        "final normal force",
+        "final tangential",
+        "take-off",
+        "median",
+    ] {
+        assert!(text.contains(needle), "{needle}: {text}");
+    }
+}
+
+#[test]
+fn simulate_out_writes_the_time_series_and_the_images() {
+    let dir = scratch("out");
+    let out = jumper()
+        .args(["simulate", "--step", "0.005", "--settings"])
+        .arg(example("task9-knee-hip-only"))
+        .arg("--out")
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let csv = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header = lines.next().unwrap();
+    assert!(header.starts_with("t,q_toe,"), "{header}");
+    assert!(header.contains(",F_T,F_N,com_x,H,"), "{header}");
+    assert_eq!(lines.count(), 101);
+    for stem in ["joint_angles", "ground_forces", "com_height", "filmstrip"] {
+        let png = std::fs::read(dir.join(format!("{stem}.png"))).unwrap();
+        assert_eq!(&png[..4], b"\x89PNG", "{stem}.png");
+        let svg = std::fs::read_to_string(dir.join(format!("{stem}.svg"))).unwrap();
+        assert!(svg.contains("<svg"), "{stem}.svg");
+    }
+    // No temporary files left behind.
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().starts_with('.'))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+}
+
+#[test]
+fn a_bad_settings_file_is_an_error_naming_the_file() {
+    let dir = scratch("bad");
+    let path = dir.join("broken.toml");
+    let text = std::fs::read_to_string(example("task1-no-passive"))
+        .unwrap()
+        .replace("knee = 80.0", "knee = 80.0\nelbow = 3.0");
+    std::fs::write(&path, text).unwrap();
+    let out = jumper()
+        .args(["simulate", "--settings"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("broken.toml"), "{err}");
+    assert!(err.contains("elbow"), "{err}");
+    let missing = jumper()
+        .args(["simulate", "--settings", "no/such/file.toml"])
+        .output()
+        .unwrap();
+    assert_eq!(missing.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&missing.stderr).contains("no/such/file.toml"));
+}
+
+#[test]
+fn a_bad_tolerance_is_an_error_not_a_panic() {
+    let out = jumper()
+        .args(["simulate", "--rtol", "-1", "--settings"])
+        .arg(example("task1-no-passive"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("rtol"));
+}
