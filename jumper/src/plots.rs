@@ -42,11 +42,14 @@ fn register_fonts() -> Result<(), String> {
         .clone()
 }
 
+/// A named, coloured series of (t, value) points.
+type Series = (String, RGBColor, Vec<(f64, f64)>);
+
 /// One line plot: a title, a y label and named series of (t, value).
 struct LinePlot {
     title: &'static str,
     y_label: &'static str,
-    series: Vec<(String, RGBColor, Vec<(f64, f64)>)>,
+    series: Vec<Series>,
     /// Draw the y = 0 line (forces).
     zero_line: bool,
 }

@@ -346,10 +346,7 @@ pub fn solve_spd(m: &SMatrix<f64, NQ, NQ>, b: &Joints) -> Option<Joints> {
     let mut l = [[0.0; NQ]; NQ];
     let mut inv_diag = [0.0; NQ];
     for j in 0..NQ {
-        let mut d = m[(j, j)];
-        for k in 0..j {
-            d -= l[j][k] * l[j][k];
-        }
+        let d = m[(j, j)] - l[j][..j].iter().map(|x| x * x).sum::<f64>();
         if !(d > 0.0 && d.is_finite()) {
             return None;
         }
@@ -357,10 +354,7 @@ pub fn solve_spd(m: &SMatrix<f64, NQ, NQ>, b: &Joints) -> Option<Joints> {
         l[j][j] = ljj;
         inv_diag[j] = 1.0 / ljj;
         for i in j + 1..NQ {
-            let mut s = m[(i, j)];
-            for k in 0..j {
-                s -= l[i][k] * l[j][k];
-            }
+            let s = m[(i, j)] - dot(&l[i][..j], &l[j][..j]);
             l[i][j] = s * inv_diag[j];
         }
     }
@@ -381,6 +375,11 @@ pub fn solve_spd(m: &SMatrix<f64, NQ, NQ>, b: &Joints) -> Option<Joints> {
         x[i] = s * inv_diag[i];
     }
     Some(Joints::from(x))
+}
+
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 /// One sample of the time series.

@@ -18,10 +18,11 @@ pub struct JointRange {
 }
 
 /// Joint ranges, toe, ankle, knee, hip (issue 6, "joint angles within
-/// anatomical ranges": no hyperextension, knee and hip >= 0, ankle >= -50
-/// degrees; no extreme flexion, ankle <= 45, knee <= 145, hip <= 130, toe
-/// >= -70 degrees). The toe's flexion limit is 0: flexing the toe rotates the
-/// foot into the floor (jumper-model.md, q1 > 0 puts the heel below the floor).
+/// anatomical ranges": no hyperextension, knee and hip at least 0, ankle at
+/// least -50 degrees; no extreme flexion, ankle at most 45, knee at most 145,
+/// hip at most 130, toe at least -70 degrees). The toe's flexion limit is 0:
+/// flexing the toe rotates the foot into the floor (jumper-model.md: q1
+/// positive puts the heel below the floor).
 pub const JOINT_RANGES: [JointRange; 4] = [
     JointRange {
         extension_deg: -70.0,

@@ -80,8 +80,8 @@ fn statically_initialized_jumper_stays_still_with_body_weight_on_the_floor() {
         assert!((result.summary.final_time - 0.5).abs() < 1e-12);
         let mut drift: f64 = 0.0;
         for s in &result.samples {
-            for j in 0..4 {
-                drift = drift.max((s.q[j] - q0[j]).abs());
+            for (q, q0) in s.q.iter().zip(&q0) {
+                drift = drift.max((q - q0).abs());
             }
             let f = s.normal_force;
             assert!(
@@ -114,8 +114,8 @@ fn other_poses_stay_still_too() {
     let result = simulate(&settings, &options).unwrap();
     let q0 = settings.pose.q0();
     for s in &result.samples {
-        for j in 0..4 {
-            assert!((s.q[j] - q0[j]).abs() < 1e-6);
+        for (q, q0) in s.q.iter().zip(&q0) {
+            assert!((q - q0).abs() < 1e-6);
         }
     }
 }
