@@ -167,6 +167,16 @@ fn save_then_load_round_trips_the_settings() {
     assert_eq!(h.state().settings, edited);
     assert!(!h.state().is_dirty());
     assert_eq!(h.state().current_file.as_deref(), Some(path.as_path()));
+
+    // Initialize from the loaded file instead of static torques.
+    drag_node(&mut h, KNEE, 7, 50.0);
+    click(&mut h, "the loaded file");
+    click(&mut h, "Initialize");
+    assert_eq!(h.state().settings, edited);
+    click(&mut h, "static torques");
+    click(&mut h, "Initialize");
+    let c = &h.state().settings.controls;
+    assert!(c.knee.iter().all(|&v| v == c.knee[0]), "static: constant");
 }
 
 #[test]

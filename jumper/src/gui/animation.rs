@@ -210,7 +210,8 @@ impl JumperApp {
                 ui.label("Maximum jump height");
                 ui.label(big(format!("{:.4} m", s.max_jump_height)));
                 ui.end_row();
-                ui.label("Final normal force");
+                ui.label("Final normal force")
+                    .on_hover_text(format!("Body weight m g = {:.1} N", s.body_weight));
                 ui.label(big(format!("{:.2} N", s.final_normal_force)));
                 ui.end_row();
                 ui.label("Final tangential force");
@@ -228,10 +229,13 @@ impl JumperApp {
                 ui.label(RichText::new(format!("{:.4} m", start - s.standing_height)).monospace());
                 ui.end_row();
                 ui.label("Minimum normal force");
-                ui.label(RichText::new(format!("{:.1} N", s.min_normal_force)).monospace());
-                ui.end_row();
-                ui.label("Body weight");
-                ui.label(RichText::new(format!("{:.1} N", s.body_weight)).monospace());
+                ui.label(
+                    RichText::new(format!(
+                        "{:.1} N at {:.3} s",
+                        s.min_normal_force, s.min_normal_force_time
+                    ))
+                    .monospace(),
+                );
                 ui.end_row();
                 ui.label("F_N reaches zero");
                 ui.label(
@@ -257,7 +261,9 @@ impl JumperApp {
             }
             for w in warnings {
                 ui.label(
-                    RichText::new(format!("Warning: {w}")).color(Color32::from_rgb(235, 170, 60)),
+                    RichText::new(format!("Warning: {w}"))
+                        .size(11.5)
+                        .color(Color32::from_rgb(235, 170, 60)),
                 );
             }
         }

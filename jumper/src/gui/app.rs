@@ -100,6 +100,8 @@ pub struct JumperApp {
     /// The report-image field.
     pub export_field: String,
     pub mode: Mode,
+    /// Initialize from the loaded file instead of static torques.
+    pub init_from_file: bool,
     pub optimization: OptimizationProgress,
     pub run: Option<Run>,
     /// The run before the last edit (drawn faintly).
@@ -154,6 +156,7 @@ impl JumperApp {
             current_file: None,
             export_field: "jump-report.png".to_string(),
             mode: Mode::Simulation,
+            init_from_file: false,
             optimization: OptimizationProgress::default(),
             run: None,
             previous: None,
@@ -277,13 +280,27 @@ impl JumperApp {
     /// Runs an action now.
     pub fn perform(&mut self, action: Action) {
         match action {
-            Action::Initialize => match sim_bridge::initialize(&self.model, &self.settings) {
-                Ok(s) => {
-                    self.apply_edit(s);
-                    self.info("Initialized: static torques hold the pose still.");
+            Action::Initialize => {
+                if self.init_from_file
+                    && let Some(path) = self.current_file.clone()
+                {
+                    match Settings::load(&path) {
+                        Ok(s) => {
+                            self.apply_edit(s);
+                            self.info(format!("Initialized from {}", path.display()));
+                        }
+                        Err(e) => self.error(format!("Initialize failed (current work kept): {e}")),
+                    }
+                    return;
                 }
-                Err(e) => self.error(e),
-            },
+                match sim_bridge::initialize(&self.model, &self.settings) {
+                    Ok(s) => {
+                        self.apply_edit(s);
+                        self.info("Initialized: static torques hold the pose still.");
+                    }
+                    Err(e) => self.error(e),
+                }
+            }
             Action::Simulate => {
                 self.resimulate();
                 if let Some(run) = &self.run {

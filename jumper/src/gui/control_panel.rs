@@ -96,6 +96,18 @@ impl JumperApp {
             }
         });
         ui.horizontal(|ui| {
+            ui.label("Initialize from:");
+            ui.radio_value(&mut self.init_from_file, false, "static torques");
+            let has_file = self.current_file.is_some();
+            if !has_file {
+                self.init_from_file = false;
+            }
+            ui.add_enabled_ui(has_file, |ui| {
+                ui.radio_value(&mut self.init_from_file, true, "the loaded file")
+                    .on_disabled_hover_text("Save or load a settings file first");
+            });
+        });
+        ui.horizontal(|ui| {
             let label = ui.label("Settings file");
             ui.add(
                 egui::TextEdit::singleline(&mut self.file_field)

@@ -197,7 +197,7 @@ impl eframe::App for Window {
                 self.app.perform(Action::ExportReport);
                 self.app.perform(Action::ExportWindow);
             }
-            if start.elapsed() >= limit {
+            if start.elapsed() >= limit && self.app.quit != QuitState::Quit {
                 println!(
                     "smoke: window up for {:.1} s, {} frames drawn; closing",
                     start.elapsed().as_secs_f64(),
