@@ -306,3 +306,20 @@ fn export_report_writes_a_png() {
     assert_eq!(&bytes[1..4], b"PNG");
     assert!(bytes.len() > 20_000, "a report with text and plots");
 }
+
+#[test]
+fn without_a_display_the_binary_points_at_the_command_line() {
+    for args in [&[][..], &["gui"][..]] {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_jumper"))
+            .args(args)
+            .env_remove("DISPLAY")
+            .env_remove("WAYLAND_DISPLAY")
+            .output()
+            .expect("runs");
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("needs a display"), "{err}");
+        assert!(err.contains("jumper simulate --settings FILE"), "{err}");
+        assert!(!err.contains("panicked"), "{err}");
+    }
+}

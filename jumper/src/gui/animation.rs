@@ -61,7 +61,7 @@ impl View {
 impl JumperApp {
     pub(crate) fn animation_panel(&mut self, ui: &mut egui::Ui) {
         let avail = ui.available_size();
-        let fig_w = (avail.x * 0.5).max(160.0);
+        let fig_w = (avail.x * 0.47).max(160.0);
         ui.horizontal_top(|ui| {
             ui.vertical(|ui| {
                 ui.set_width(fig_w);
@@ -231,7 +231,7 @@ impl JumperApp {
                 ui.label("Minimum normal force");
                 ui.label(
                     RichText::new(format!(
-                        "{:.1} N at {:.3} s",
+                        "{:.0} N, t {:.3}",
                         s.min_normal_force, s.min_normal_force_time
                     ))
                     .monospace(),
