@@ -20,16 +20,27 @@ fn numbers(v: &serde_json::Value) -> Vec<f64> {
 
 #[test]
 fn json_has_the_documented_keys_and_shapes() {
-    let out = jumper(&["eom", "--q", "0,0.5236,1.3963,1.5708", "--u", "0.1,-0.2,0.3,-0.4", "--json"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = jumper(&[
+        "eom",
+        "--q",
+        "0,0.5236,1.3963,1.5708",
+        "--u",
+        "0.1,-0.2,0.3,-0.4",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("valid JSON");
     let m = v["mass_matrix"].as_array().expect("mass_matrix");
     assert_eq!(m.len(), 4);
     let rows: Vec<Vec<f64>> = m.iter().map(numbers).collect();
-    for r in 0..4 {
-        assert_eq!(rows[r].len(), 4);
-        for c in 0..4 {
-            assert!((rows[r][c] - rows[c][r]).abs() < 1e-12, "M symmetric");
+    for (r, row) in rows.iter().enumerate() {
+        assert_eq!(row.len(), 4);
+        for (c, value) in row.iter().enumerate() {
+            assert!((value - rows[c][r]).abs() < 1e-12, "M symmetric");
         }
     }
     assert_eq!(numbers(&v["coriolis"]).len(), 4);
@@ -48,7 +59,10 @@ fn values_match_the_reference_data() {
     let stand = jumper(&["eom", "--q", "0,0,0,0", "--json"]);
     let v: serde_json::Value = serde_json::from_slice(&stand.stdout).expect("valid JSON");
     let h_standing = numbers(&v["com"])[1];
-    assert!((h_standing - 1.0743).abs() < 5e-5, "H_standing = {h_standing}");
+    assert!(
+        (h_standing - 1.0743).abs() < 5e-5,
+        "H_standing = {h_standing}"
+    );
 
     let deg = std::f64::consts::PI / 180.0;
     let q = format!("0,{},{},{}", 30.0 * deg, 80.0 * deg, 90.0 * deg);
@@ -56,7 +70,10 @@ fn values_match_the_reference_data() {
     let v: serde_json::Value = serde_json::from_slice(&squat.stdout).expect("valid JSON");
     let static_torques: Vec<f64> = numbers(&v["gravity"]).iter().map(|g| -g).collect();
     for (got, want) in static_torques.iter().zip([85.0, 37.0, 136.0, 103.0]) {
-        assert!((got - want).abs() < 1.0, "static torques {static_torques:?}");
+        assert!(
+            (got - want).abs() < 1.0,
+            "static torques {static_torques:?}"
+        );
     }
     let drop = h_standing - numbers(&v["com"])[1];
     assert!((drop - 0.24).abs() < 0.01, "squat depth {drop}");
@@ -69,7 +86,13 @@ fn text_output_names_the_terms() {
     let out = jumper(&["eom", "--q", "0,0.1,0.2,0.3"]);
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
-    for word in ["mass matrix", "Coriolis", "gravity", "mass centre", "Jacobian"] {
+    for word in [
+        "mass matrix",
+        "Coriolis",
+        "gravity",
+        "mass centre",
+        "Jacobian",
+    ] {
         assert!(text.contains(word), "missing {word} in\n{text}");
     }
 }
