@@ -117,6 +117,50 @@ fn dragging_a_knee_node_changes_the_jump_height() {
 }
 
 #[test]
+fn clicking_near_a_node_moves_it_there() {
+    let mut h = harness(JumperApp::new());
+    let hip = 3;
+    let app = h.state();
+    let node = app
+        .editor
+        .node_screen_pos(&app.settings.controls, hip, 7)
+        .unwrap();
+    let before = app.settings.controls.hip;
+    // Near (a few points beside in time) and well below the node: one click.
+    let target = node + egui::vec2(6.0, 40.0);
+    let expected = app.editor.transforms[hip]
+        .unwrap()
+        .value_from_position(target)
+        .y;
+    h.hover_at(target);
+    h.run();
+    h.event(egui::Event::PointerButton {
+        pos: target,
+        button: egui::PointerButton::Primary,
+        pressed: true,
+        modifiers: egui::Modifiers::NONE,
+    });
+    h.event(egui::Event::PointerButton {
+        pos: target,
+        button: egui::PointerButton::Primary,
+        pressed: false,
+        modifiers: egui::Modifiers::NONE,
+    });
+    h.run();
+    let after = h.state().settings.controls.hip;
+    assert!(after[7] < before[7] - 10.0, "{} -> {}", before[7], after[7]);
+    for i in (0..10).filter(|&i| i != 7) {
+        assert_eq!(after[i], before[i], "node {i}");
+    }
+    // The node took the torque at the click's height.
+    assert!(
+        (after[7] - expected).abs() < 1e-9,
+        "{} vs {expected}",
+        after[7]
+    );
+}
+
+#[test]
 fn a_locked_curve_does_not_move() {
     let mut h = harness(JumperApp::new());
     click(&mut h, "Lock knee");

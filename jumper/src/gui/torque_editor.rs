@@ -251,7 +251,8 @@ impl JumperApp {
         if self.editor.dragging.is_none()
             && !self.editor.locked[j]
             && (response.is_pointer_button_down_on() || response.clicked())
-            && let Some(origin) = origin
+            // A quick click (press and release in one frame) has no press origin left.
+            && let Some(origin) = origin.or_else(|| response.interact_pointer_pos())
             && response.rect.contains(origin)
         {
             let controls = &self.settings.controls;
