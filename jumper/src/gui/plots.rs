@@ -123,7 +123,7 @@ fn angles_plot(
     tf: f64,
 ) -> Option<f64> {
     let resp = base_plot("angles", size, tf, "joint angle (deg)").show(ui, |pui| {
-        pui.set_plot_bounds_x(0.0..=tf);
+        pui.set_plot_bounds_x(-0.01 * tf..=1.02 * tf);
         if let Some(r) = reference {
             for a in &r.plots.angles {
                 pui.line(Line::new(reference_name, series(a)).color(FAINT).width(1.0));
@@ -150,7 +150,7 @@ fn forces_plot(
     tf: f64,
 ) -> Option<f64> {
     let resp = base_plot("forces", size, tf, "ground force (N)").show(ui, |pui| {
-        pui.set_plot_bounds_x(0.0..=tf);
+        pui.set_plot_bounds_x(-0.01 * tf..=1.02 * tf);
         pui.hline(HLine::new("", 0.0).color(Color32::from_gray(90)).width(1.0));
         if let Some(r) = reference {
             pui.line(
@@ -191,7 +191,7 @@ fn height_plot(
     let resp = base_plot("height", size, tf, "mass-centre height (m)")
         .include_y(standing + 0.02)
         .show(ui, |pui| {
-            pui.set_plot_bounds_x(0.0..=tf);
+            pui.set_plot_bounds_x(-0.01 * tf..=1.02 * tf);
             pui.hline(
                 HLine::new("standing", standing)
                     .color(Color32::from_gray(120))
