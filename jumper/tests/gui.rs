@@ -367,3 +367,28 @@ fn without_a_display_the_binary_points_at_the_command_line() {
         assert!(!err.contains("panicked"), "{err}");
     }
 }
+
+#[test]
+fn optimization_progress_shows_live() {
+    let mut h = harness(JumperApp::new());
+    click(&mut h, "Optimization");
+    let (tx, rx) = std::sync::mpsc::channel();
+    h.state_mut().attach_optimizer(rx);
+    tx.send(jumper::gui::app::OptimizationProgress {
+        running: true,
+        iteration: 17,
+        best_height: Some(0.25),
+        message: "searching".into(),
+    })
+    .unwrap();
+    h.step();
+    h.step();
+    assert_eq!(h.state().optimization.iteration, 17);
+    assert!(h.query_by_label("0.250 m").is_some());
+    drop(tx);
+    h.step();
+    assert!(
+        !h.state().optimization.running,
+        "a finished optimizer stops"
+    );
+}

@@ -123,6 +123,8 @@ pub struct JumperApp {
     pending: Vec<Action>,
     gesture_open: bool,
     screenshot_rx: Option<mpsc::Receiver<Result<PathBuf, String>>>,
+    /// Live progress from an optimizer running on another thread.
+    optimization_rx: Option<mpsc::Receiver<OptimizationProgress>>,
 }
 
 impl Default for JumperApp {
@@ -176,6 +178,7 @@ impl JumperApp {
             pending: Vec::new(),
             gesture_open: false,
             screenshot_rx: None,
+            optimization_rx: None,
         };
         app.resimulate();
         app
@@ -408,6 +411,7 @@ impl JumperApp {
         let before = self.settings.clone();
         self.shortcuts(ui);
         self.poll_screenshot();
+        self.poll_optimization(ui.ctx());
         self.advance_animation(ui);
 
         let full = ui.available_rect_before_wrap();
@@ -579,6 +583,36 @@ impl JumperApp {
             }
             Err(mpsc::TryRecvError::Empty) => {}
             Err(mpsc::TryRecvError::Disconnected) => self.screenshot_rx = None,
+        }
+    }
+
+    /// Connects an optimizer running on another thread: each progress report
+    /// it sends is shown in the Optimization panel as it arrives (the window
+    /// repaints while one is running).
+    pub fn attach_optimizer(&mut self, progress: mpsc::Receiver<OptimizationProgress>) {
+        self.optimization_rx = Some(progress);
+    }
+
+    fn poll_optimization(&mut self, ctx: &egui::Context) {
+        let Some(rx) = &self.optimization_rx else {
+            return;
+        };
+        let mut disconnected = false;
+        loop {
+            match rx.try_recv() {
+                Ok(p) => self.optimization = p,
+                Err(mpsc::TryRecvError::Empty) => break,
+                Err(mpsc::TryRecvError::Disconnected) => {
+                    disconnected = true;
+                    break;
+                }
+            }
+        }
+        if disconnected {
+            self.optimization_rx = None;
+            self.optimization.running = false;
+        } else if self.optimization.running {
+            ctx.request_repaint_after(Duration::from_millis(100));
         }
     }
 
