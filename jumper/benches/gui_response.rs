@@ -10,6 +10,7 @@
 //!   1.67 ms; plot series and figure frames 0.09 ms);
 //! - a whole headless UI frame of a knee-node drag, re-simulation included:
 //!   3.45 ms.
+//!
 //! Both well inside one 16 ms frame. Under Xvfb with Mesa's llvmpipe the
 //! window draws 11-16 frames/s on this machine: the software rasterizer
 //! (about 75% of the samples in `perf`), not the simulator.
