@@ -112,7 +112,7 @@ impl JumperApp {
 
     fn node_footer(&mut self, ui: &mut egui::Ui) {
         ui.horizontal(|ui| {
-            let Some((j, i)) = self.editor.selected else {
+            let Some((j, i)) = self.editor.selected.filter(|&(j, i)| j < 4 && i < NODES) else {
                 ui.label(
                     RichText::new("Press near a red node to move it; drag to follow the mouse.")
                         .weak(),
