@@ -546,14 +546,19 @@ fn header_comment(model: &Model) -> String {
     )
 }
 
-/// Generates the formatted Rust source of a model's equations of motion.
-pub fn generate_source(
-    pool: &mut ExprPool,
-    model: &Model,
-    eqs: &Equations,
-) -> Result<(String, Report), String> {
-    let n = eqs.n;
-    let names = Names {
+/// A float literal, with a unary minus for negative values (literals are unsigned).
+fn signed_lit(x: f64) -> TokenStream {
+    if x < 0.0 {
+        let l = lit(-x);
+        quote!(-#l)
+    } else {
+        lit(x)
+    }
+}
+
+/// The model's names as Rust identifiers, or which one is unusable.
+fn names_of(model: &Model) -> Result<Names, String> {
+    Ok(Names {
         params: model
             .parameters
             .iter()
@@ -574,11 +579,144 @@ pub fn generate_source(
             .iter()
             .map(|b| ident(&b.name, "body").map(|i| i.to_string()))
             .collect::<Result<_, _>>()?,
-    };
+    })
+}
+
+/// The sizes and name tables: `NQ`, `COORDINATES`, `POINTS`, ...
+fn table_items(model: &Model, n: usize, nk: usize) -> TokenStream {
+    let nq = Literal::usize_unsuffixed(n);
+    let nk = Literal::usize_unsuffixed(nk);
+    let npar = Literal::usize_unsuffixed(model.parameters.len());
+    let na = Literal::usize_unsuffixed(model.actuators.len());
+    let np = Literal::usize_unsuffixed(model.points.len());
+    let nb = Literal::usize_unsuffixed(model.bodies.len());
+    let coord_names: Vec<&str> = model.joints.iter().map(|j| j.coordinate.as_str()).collect();
+    let speed_names: Vec<&str> = model.joints.iter().map(|j| j.speed.as_str()).collect();
+    let joint_names: Vec<&str> = model.joints.iter().map(|j| j.name.as_str()).collect();
+    let body_names: Vec<&str> = model.bodies.iter().map(|b| b.name.as_str()).collect();
+    let act_names: Vec<&str> = model.actuators.iter().map(|a| a.name.as_str()).collect();
+    let point_names: Vec<&str> = model.points.iter().map(|p| p.name.as_str()).collect();
+    let model_name = &model.name;
+    let source = &model.source;
+    quote! {
+        /// Name of the model this file was generated from.
+        pub const MODEL_NAME: &str = #model_name;
+        /// The model file this was generated from.
+        pub const MODEL_SOURCE: &str = #source;
+        /// Number of generalized coordinates (and speeds).
+        pub const NQ: usize = #nq;
+        /// Number of actuators.
+        pub const NA: usize = #na;
+        /// Number of named points.
+        pub const NP: usize = #np;
+        /// Number of bodies.
+        pub const NB: usize = #nb;
+        /// Number of parameters.
+        pub const NPARAM: usize = #npar;
+        const NK: usize = #nk;
+        /// Generalized coordinates, in state order.
+        pub const COORDINATES: [&str; NQ] = [#(#coord_names),*];
+        /// Generalized speeds, in state order.
+        pub const SPEEDS: [&str; NQ] = [#(#speed_names),*];
+        /// Joints, in state order (joint i carries coordinate i).
+        pub const JOINTS: [&str; NQ] = [#(#joint_names),*];
+        /// Bodies, in state order (body i hangs on joint i).
+        pub const BODIES: [&str; NB] = [#(#body_names),*];
+        /// Actuators, in the order of the columns of the actuator map.
+        pub const ACTUATORS: [&str; NA] = [#(#act_names),*];
+        /// Named points, in the order `points` returns them.
+        pub const POINTS: [&str; NP] = [#(#point_names),*];
+    }
+}
+
+/// `ParamInfo`, `PARAMETERS` and the `Params` struct with the model file's defaults.
+fn params_items(model: &Model, names: &Names) -> TokenStream {
+    let params = || model.parameters.iter().zip(&names.params);
+    let fields = params().map(|(p, id)| {
+        let unit = p
+            .unit
+            .as_ref()
+            .map(|u| format!(" [{u}]"))
+            .unwrap_or_default();
+        let doc = format!("{}{unit}", p.description.clone().unwrap_or_default());
+        quote!(#[doc = #doc] pub #id: f64,)
+    });
+    let defaults = params().map(|(p, id)| {
+        let v = signed_lit(p.default);
+        quote!(#id: #v,)
+    });
+    let info = model.parameters.iter().map(|p| {
+        let (name, v) = (&p.name, signed_lit(p.default));
+        let unit = p.unit.clone().unwrap_or_default();
+        let desc = p.description.clone().unwrap_or_default();
+        quote!(ParamInfo { name: #name, default: #v, unit: #unit, description: #desc })
+    });
+    let get_arms = params().map(|(p, id)| {
+        let name = &p.name;
+        quote!(#name => Some(self.#id),)
+    });
+    let set_arms = params().map(|(p, id)| {
+        let name = &p.name;
+        quote!(#name => self.#id = value,)
+    });
+    quote! {
+        /// A parameter's name, default, unit and description from the model file.
+        #[derive(Debug, Clone, Copy, PartialEq)]
+        pub struct ParamInfo {
+            pub name: &'static str,
+            pub default: f64,
+            pub unit: &'static str,
+            pub description: &'static str,
+        }
+
+        /// Every parameter, in model-file order.
+        pub const PARAMETERS: [ParamInfo; NPARAM] = [#(#info),*];
+
+        /// The model's parameters; `Default` gives the model file's values.
+        /// Changing a value here needs no regeneration.
+        #[derive(Debug, Clone, Copy, PartialEq)]
+        pub struct Params {
+            #(#fields)*
+        }
+
+        impl Default for Params {
+            fn default() -> Self {
+                Params { #(#defaults)* }
+            }
+        }
+
+        impl Params {
+            /// A parameter by its model-file name.
+            pub fn get(&self, name: &str) -> Option<f64> {
+                match name {
+                    #(#get_arms)*
+                    _ => None,
+                }
+            }
+
+            /// Sets a parameter by its model-file name; `false` if there is none.
+            pub fn set(&mut self, name: &str, value: f64) -> bool {
+                match name {
+                    #(#set_arms)*
+                    _ => return false,
+                }
+                true
+            }
+        }
+    }
+}
+
+/// Generates the formatted Rust source of a model's equations of motion.
+pub fn generate_source(
+    pool: &mut ExprPool,
+    model: &Model,
+    eqs: &Equations,
+) -> Result<(String, Report), String> {
+    let n = eqs.n;
+    let names = names_of(model)?;
     let mut slots = Slots::default();
     let mut report = Report::default();
     let mut functions: Vec<TokenStream> = Vec::new();
-    let nq = Literal::usize_unsuffixed(n);
 
     let upper: Vec<Id> = (0..n)
         .flat_map(|r| (r..n).map(move |s| (r, s)))
@@ -837,7 +975,6 @@ pub fn generate_source(
     let ce = emit_roots(pool, &mut const_slots, &names, Context::Params, &slot_roots);
     report.constants = ce.ops;
     report.constant_slots = slot_roots.len();
-    let nk = Literal::usize_unsuffixed(slot_roots.len().max(1));
     let const_body = &ce.body;
     let const_vals: Vec<TokenStream> = if ce.roots.is_empty() {
         vec![quote!(0.0)]
@@ -850,171 +987,15 @@ pub fn generate_source(
         quote!(_p)
     };
 
-    // Static tables.
-    let np_ = model.parameters.len();
-    let npar = Literal::usize_unsuffixed(np_);
-    let param_fields: Vec<TokenStream> = model
-        .parameters
-        .iter()
-        .zip(&names.params)
-        .map(|(p, id)| {
-            let doc = format!(
-                "{}{}",
-                p.description.clone().unwrap_or_default(),
-                p.unit
-                    .as_ref()
-                    .map(|u| format!(" [{u}]"))
-                    .unwrap_or_default()
-            );
-            quote!(#[doc = #doc] pub #id: f64,)
-        })
-        .collect();
-    let param_defaults: Vec<TokenStream> = model
-        .parameters
-        .iter()
-        .zip(&names.params)
-        .map(|(p, id)| {
-            let v = if p.default < 0.0 {
-                let l = lit(-p.default);
-                quote!(-#l)
-            } else {
-                lit(p.default)
-            };
-            quote!(#id: #v,)
-        })
-        .collect();
-    let param_info: Vec<TokenStream> = model
-        .parameters
-        .iter()
-        .map(|p| {
-            let name = &p.name;
-            let unit = p.unit.clone().unwrap_or_default();
-            let desc = p.description.clone().unwrap_or_default();
-            let v = if p.default < 0.0 {
-                let l = lit(-p.default);
-                quote!(-#l)
-            } else {
-                lit(p.default)
-            };
-            quote!(ParamInfo { name: #name, default: #v, unit: #unit, description: #desc })
-        })
-        .collect();
-    let get_arms: Vec<TokenStream> = model
-        .parameters
-        .iter()
-        .zip(&names.params)
-        .map(|(p, id)| {
-            let name = &p.name;
-            quote!(#name => Some(self.#id),)
-        })
-        .collect();
-    let set_arms: Vec<TokenStream> = model
-        .parameters
-        .iter()
-        .zip(&names.params)
-        .map(|(p, id)| {
-            let name = &p.name;
-            quote!(#name => self.#id = value,)
-        })
-        .collect();
-    let coord_names: Vec<&str> = model.joints.iter().map(|j| j.coordinate.as_str()).collect();
-    let speed_names: Vec<&str> = model.joints.iter().map(|j| j.speed.as_str()).collect();
-    let joint_names: Vec<&str> = model.joints.iter().map(|j| j.name.as_str()).collect();
-    let body_names: Vec<&str> = model.bodies.iter().map(|b| b.name.as_str()).collect();
-    let act_names: Vec<&str> = model.actuators.iter().map(|a| a.name.as_str()).collect();
-    let point_names: Vec<&str> = model.points.iter().map(|p| p.name.as_str()).collect();
-    let na = Literal::usize_unsuffixed(model.actuators.len());
-    let np = Literal::usize_unsuffixed(model.points.len());
-    let nb = Literal::usize_unsuffixed(model.bodies.len());
-    let b_entries: Vec<TokenStream> = eqs
-        .actuator_map
-        .iter()
-        .flatten()
-        .map(|&x| {
-            if x < 0.0 {
-                let l = lit(-x);
-                quote!(-#l)
-            } else {
-                lit(x)
-            }
-        })
-        .collect();
-    let model_name = &model.name;
-    let source = &model.source;
+    let b_entries = eqs.actuator_map.iter().flatten().map(|&x| signed_lit(x));
+    let tables = table_items(model, n, slot_roots.len().max(1));
+    let params = params_items(model, &names);
     let file = quote! {
         use nalgebra::{SMatrix, SVector, Vector2};
 
-        /// Name of the model this file was generated from.
-        pub const MODEL_NAME: &str = #model_name;
-        /// The model file this was generated from.
-        pub const MODEL_SOURCE: &str = #source;
-        /// Number of generalized coordinates (and speeds).
-        pub const NQ: usize = #nq;
-        /// Number of actuators.
-        pub const NA: usize = #na;
-        /// Number of named points.
-        pub const NP: usize = #np;
-        /// Number of bodies.
-        pub const NB: usize = #nb;
-        /// Number of parameters.
-        pub const NPARAM: usize = #npar;
-        const NK: usize = #nk;
-        /// Generalized coordinates, in state order.
-        pub const COORDINATES: [&str; NQ] = [#(#coord_names),*];
-        /// Generalized speeds, in state order.
-        pub const SPEEDS: [&str; NQ] = [#(#speed_names),*];
-        /// Joints, in state order (joint i carries coordinate i).
-        pub const JOINTS: [&str; NQ] = [#(#joint_names),*];
-        /// Bodies, in state order (body i hangs on joint i).
-        pub const BODIES: [&str; NB] = [#(#body_names),*];
-        /// Actuators, in the order of the columns of the actuator map.
-        pub const ACTUATORS: [&str; NA] = [#(#act_names),*];
-        /// Named points, in the order `points` returns them.
-        pub const POINTS: [&str; NP] = [#(#point_names),*];
+        #tables
 
-        /// A parameter's name, default, unit and description from the model file.
-        #[derive(Debug, Clone, Copy, PartialEq)]
-        pub struct ParamInfo {
-            pub name: &'static str,
-            pub default: f64,
-            pub unit: &'static str,
-            pub description: &'static str,
-        }
-
-        /// Every parameter, in model-file order.
-        pub const PARAMETERS: [ParamInfo; NPARAM] = [#(#param_info),*];
-
-        /// The model's parameters; `Default` gives the model file's values.
-        /// Changing a value here needs no regeneration.
-        #[derive(Debug, Clone, Copy, PartialEq)]
-        pub struct Params {
-            #(#param_fields)*
-        }
-
-        impl Default for Params {
-            fn default() -> Self {
-                Params { #(#param_defaults)* }
-            }
-        }
-
-        impl Params {
-            /// A parameter by its model-file name.
-            pub fn get(&self, name: &str) -> Option<f64> {
-                match name {
-                    #(#get_arms)*
-                    _ => None,
-                }
-            }
-
-            /// Sets a parameter by its model-file name; `false` if there is none.
-            pub fn set(&mut self, name: &str, value: f64) -> bool {
-                match name {
-                    #(#set_arms)*
-                    _ => return false,
-                }
-                true
-            }
-        }
+        #params
 
         /// An NQ x NQ matrix (the mass matrix).
         pub type MatrixQ = SMatrix<f64, NQ, NQ>;
@@ -1091,7 +1072,11 @@ pub fn generate_source(
         .map_err(|e| format!("internal error: generated code does not parse: {e}"))?;
     let body = prettyplease::unparse(&parsed);
     // The kernel goes in only when some basic angle needs both sin and cos.
-    let kernel = if body.contains("= sin_cos(") { SIN_COS_SOURCE } else { "" };
+    let kernel = if body.contains("= sin_cos(") {
+        SIN_COS_SOURCE
+    } else {
+        ""
+    };
     let text = format!("{}\n{}\n{}", header_comment(model), body, kernel);
     Ok((text, report))
 }
