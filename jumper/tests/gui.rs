@@ -311,9 +311,11 @@ fn quit_with_unsaved_changes_asks_first() {
 }
 
 #[test]
-fn optimization_mode_says_not_available() {
+fn optimization_mode_says_when_the_optimizer_is_missing() {
     let mut h = harness(JumperApp::new());
     click(&mut h, "Optimization");
+    click(&mut h, "Start optimization");
+    assert!(!h.state().optimization.running);
     assert!(h.query_by_label_contains("not available yet").is_some());
     click(&mut h, "Simulation");
     assert!(h.query_by_label("Initialize").is_some());
@@ -379,6 +381,7 @@ fn optimization_progress_shows_live() {
         iteration: 17,
         best_height: Some(0.25),
         message: "searching".into(),
+        ..Default::default()
     })
     .unwrap();
     h.step();

@@ -24,14 +24,23 @@ pub enum Mode {
     Optimization,
 }
 
-/// Live progress of an optimization, as the optimizer will report it; the
-/// panel draws whatever is here (nothing runs yet).
+/// Live progress of an optimization, as the optimizer reports it (once per
+/// generation, from its thread); the Optimization panel draws what is here.
 #[derive(Debug, Clone, Default)]
 pub struct OptimizationProgress {
     pub running: bool,
+    /// Generations so far.
     pub iteration: usize,
+    pub evaluations: usize,
+    /// Best jump height so far (m).
     pub best_height: Option<f64>,
+    /// Whether the best so far meets every constraint.
+    pub feasible: bool,
+    /// Share of the budget used (0..1).
+    pub budget_fraction: f64,
     pub message: String,
+    /// The best settings, when the run has finished.
+    pub best: Option<Box<Settings>>,
 }
 
 /// Kind of a message in the window's message area.
@@ -125,6 +134,10 @@ pub struct JumperApp {
     screenshot_rx: Option<mpsc::Receiver<Result<PathBuf, String>>>,
     /// Live progress from an optimizer running on another thread.
     optimization_rx: Option<mpsc::Receiver<OptimizationProgress>>,
+    /// Stop flag of the optimizer started from the panel.
+    pub(crate) optimization_stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+    /// Wall-time budget of an optimization started from the panel (s).
+    pub optimization_budget: f64,
 }
 
 impl Default for JumperApp {
@@ -179,6 +192,8 @@ impl JumperApp {
             gesture_open: false,
             screenshot_rx: None,
             optimization_rx: None,
+            optimization_stop: None,
+            optimization_budget: 30.0,
         };
         app.resimulate();
         app
@@ -610,6 +625,7 @@ impl JumperApp {
         }
         if disconnected {
             self.optimization_rx = None;
+            self.optimization_stop = None;
             self.optimization.running = false;
         } else if self.optimization.running {
             ctx.request_repaint_after(Duration::from_millis(100));

@@ -150,25 +150,46 @@ impl JumperApp {
     }
 
     fn optimization_panel(&mut self, ui: &mut egui::Ui) {
-        ui.add_space(6.0);
         ui.label(
-            RichText::new("Optimization is not available yet.")
-                .strong()
-                .color(Color32::from_rgb(230, 150, 40)),
+            "Searches the control nodes for the highest jump with F_N >= 0, no \
+             hyperextension and forces near zero at the end, from the current settings.",
         );
-        ui.label(
-            "It will search the torque nodes for the highest jump with F_N >= 0 and zero \
-             final forces. Until then, use Simulation mode and edit the torques by hand.",
-        );
-        ui.add_space(6.0);
+        let running = self.optimization.running;
+        ui.horizontal(|ui| {
+            let label = ui.label("Budget (s)");
+            ui.add_enabled(
+                !running,
+                DragValue::new(&mut self.optimization_budget)
+                    .range(1.0..=3600.0)
+                    .speed(1.0)
+                    .max_decimals(0),
+            )
+            .labelled_by(label.id);
+            if running {
+                if ui.button("Stop optimization").clicked()
+                    && let Some(stop) = &self.optimization_stop
+                {
+                    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+                }
+            } else if ui.button("Start optimization").clicked() {
+                self.start_optimization();
+            }
+        });
         let p = &self.optimization;
+        if running || p.iteration > 0 {
+            ui.add(
+                egui::ProgressBar::new(p.budget_fraction.clamp(0.0, 1.0) as f32)
+                    .show_percentage()
+                    .desired_width(ui.available_width() - 8.0),
+            );
+        }
         egui::Grid::new("optimization-progress")
-            .num_columns(2)
+            .num_columns(4)
+            .spacing([12.0, 3.0])
             .show(ui, |ui| {
                 ui.label("Status");
-                ui.label(if p.running { "running" } else { "idle" });
-                ui.end_row();
-                ui.label("Iteration");
+                ui.label(if running { "running" } else { "idle" });
+                ui.label("Generation");
                 ui.label(p.iteration.to_string());
                 ui.end_row();
                 ui.label("Best jump height");
@@ -177,12 +198,41 @@ impl JumperApp {
                         .map(|h| format!("{h:.3} m"))
                         .unwrap_or_else(|| "-".into()),
                 );
+                ui.label("Evaluations");
+                ui.label(p.evaluations.to_string());
                 ui.end_row();
             });
         if !p.message.is_empty() {
-            ui.label(&p.message);
+            let feasible = if p.best_height.is_some() && !p.feasible {
+                " (best not yet feasible)"
+            } else {
+                ""
+            };
+            ui.label(RichText::new(format!("{}{feasible}", p.message)).weak());
         }
-        ui.add_enabled(false, egui::Button::new("Start optimization"))
-            .on_disabled_hover_text("Not available yet");
+        let best = p.best.clone();
+        if let Some(best) = best
+            && !running
+            && ui
+                .button("Use the best jump")
+                .on_hover_text("Replace the settings with the optimizer's best (undoable)")
+                .clicked()
+        {
+            self.apply_edit(*best);
+            self.info("Settings replaced by the optimizer's best jump.");
+        }
+    }
+
+    fn start_optimization(&mut self) {
+        match super::optimize_bridge::start(&self.settings, self.optimization_budget) {
+            Ok(run) => {
+                self.optimization = Default::default();
+                self.optimization.running = true;
+                self.optimization_stop = Some(run.stop);
+                self.attach_optimizer(run.progress);
+                self.info("Optimization started.");
+            }
+            Err(e) => self.error(format!("Optimization could not start: {e}")),
+        }
     }
 }

@@ -13,6 +13,7 @@ pub mod animation;
 pub mod app;
 pub mod control_panel;
 pub mod export;
+pub mod optimize_bridge;
 pub mod plots;
 pub mod sim_bridge;
 pub mod torque_editor;
