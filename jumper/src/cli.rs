@@ -1,4 +1,4 @@
-//! The `simulate` and `init` subcommands of the `jumper` command line: the
+//! The `simulate`, `init` and (re-exported) `optimize` subcommands of the `jumper` command line: the
 //! argument definitions (clap) and what each command does, so the binary
 //! stays a thin dispatcher.
 
@@ -20,6 +20,9 @@ use crate::simulate::{
 };
 use crate::statics;
 use crate::summary::Summary;
+
+/// `jumper optimize` (issue 6) lives with the optimizer.
+pub use crate::optimize::cli::{OptimizeArgs, run_optimize};
 
 /// Exit code of a simulation that failed part-way (the partial results are
 /// still reported and written).

@@ -7,6 +7,7 @@
 
 pub mod cli;
 pub mod eom;
+pub mod optimize;
 pub mod passive;
 pub mod plots;
 pub mod report;

@@ -50,6 +50,10 @@ enum Command {
     /// Write a statically initialized settings file: every control node set
     /// to the torque that holds the pose still (the lab's Initialize button).
     Init(jumper::cli::InitArgs),
+    /// Find the maximum-height jump: optimize the control nodes under the
+    /// torque-velocity envelopes, ground-force and joint-range constraints
+    /// (the file's optional [optimize] table sets the problem).
+    Optimize(jumper::cli::OptimizeArgs),
 }
 
 fn main() -> ExitCode {
@@ -58,6 +62,7 @@ fn main() -> ExitCode {
         Some(Command::Eom { q, u, json }) => run_eom(&q, u.as_deref(), json),
         Some(Command::Simulate(args)) => jumper::cli::run_simulate(&args),
         Some(Command::Init(args)) => jumper::cli::run_init(&args),
+        Some(Command::Optimize(args)) => jumper::cli::run_optimize(&args),
         Some(Command::Gui {
             settings,
             smoke_seconds,

@@ -29,6 +29,10 @@
 //!   `flexion_stop` and `extension_stop` of `amplitude`, `rate`, `angle`
 //!   ([`Ligaments`]).
 //!
+//! - `[optimize]`: the optimizer's problem and method (free curves,
+//!   actuator envelopes, tolerances; [`crate::optimize::OptimizeSettings`],
+//!   every key defaulted). Ignored by the simulation.
+//!
 //! Keys left out of an override table keep their reference values, so
 //! `[passive.ligaments]` with only `joint_damping = 0.1` adds damping to the
 //! published limits; a joint table given replaces that joint's limits whole.
@@ -41,6 +45,7 @@
 //! then renamed over the target), and a saved file loads back to equal
 //! settings, every float bit for bit.
 
+use crate::optimize::OptimizeSettings;
 use crate::passive::{self, GroundContact, InvalidConstant, Ligaments};
 use crate::spline::{CubicSpline, SplineError};
 use serde::{Deserialize, Serialize};
@@ -93,6 +98,10 @@ pub struct Settings {
     pub pose: Pose,
     pub passive: Passive,
     pub controls: Controls,
+    /// The optional `[optimize]` table (`jumper optimize`); `None` when the
+    /// file has none (the optimizer then uses its defaults).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub optimize: Option<OptimizeSettings>,
 }
 
 /// Initial joint angles in degrees, positive in flexion. The toe starts at 0
@@ -334,6 +343,18 @@ impl Settings {
         }
         if let Some(l) = &self.passive.ligaments {
             l.validate().map_err(|e| constant_error("ligaments", e))?;
+        }
+        if let Some(o) = &self.optimize {
+            o.validate().map_err(|e| {
+                let key = format!("optimize.{}", e.key);
+                Problem::new(
+                    &key,
+                    SettingsErrorKind::InvalidConstant {
+                        key: key.clone(),
+                        problem: e.problem,
+                    },
+                )
+            })?;
         }
         Ok(())
     }
@@ -593,6 +614,7 @@ struct RawFile {
     pose: Option<Spanned<RawPose>>,
     passive: Option<Spanned<RawPassive>>,
     controls: Option<Spanned<RawControls>>,
+    optimize: Option<Spanned<OptimizeSettings>>,
 }
 
 #[derive(Deserialize)]
@@ -676,10 +698,15 @@ impl RawFile {
             knee: curve(controls.knee, "knee")?,
             hip: curve(controls.hip, "hip")?,
         };
+        let optimize = self.optimize.map(|o| {
+            spans.record("optimize", &o);
+            o.into_inner()
+        });
         Ok(Settings {
             pose,
             passive,
             controls,
+            optimize,
         })
     }
 }
@@ -906,6 +933,7 @@ hip   = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10.5]
                 }),
             },
             controls,
+            optimize: None,
         }
     }
 

@@ -122,6 +122,7 @@ pub fn initial_settings(
             ligaments: None,
         },
         controls: Controls::default(),
+        optimize: None,
     };
     initialize(model, &settings)
 }

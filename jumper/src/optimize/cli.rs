@@ -1,0 +1,265 @@
+//! `jumper optimize`: the command line of the optimizer.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::AtomicBool;
+use std::time::Duration;
+
+use clap::Args;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use serde::Serialize;
+
+use super::{OptimizeResult, Optimizer, PhaseReport, StopReason, Violations};
+use crate::settings::Settings;
+use crate::summary::Summary;
+
+/// Exit code of unusable input (as `jumper simulate`).
+const EXIT_USAGE: u8 = 2;
+/// Exit code when the best candidate found violates a constraint (the file
+/// is still written).
+pub const EXIT_INFEASIBLE: u8 = 3;
+
+/// `jumper optimize`.
+#[derive(Debug, Args)]
+pub struct OptimizeArgs {
+    /// The settings file to start from (its optional [optimize] table sets
+    /// the problem; its nodes are the initial guess).
+    #[arg(long, short = 's', value_name = "FILE")]
+    pub settings: PathBuf,
+    /// Where to write the best settings (atomically). Default: FILE's name
+    /// with `.optimized.toml`, next to it; the input is overwritten only if
+    /// named here.
+    #[arg(long, short = 'o', value_name = "FILE")]
+    pub output: Option<PathBuf>,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Wall-time budget in seconds (default: the file's
+    /// optimize.budget_seconds, 30).
+    #[arg(long, value_name = "SECONDS")]
+    pub budget: Option<f64>,
+    /// Evaluation budget (reproducible runs); default the file's
+    /// optimize.max_evaluations (0: none).
+    #[arg(long, value_name = "N")]
+    pub evaluations: Option<usize>,
+    /// Seed of the random streams (default the file's optimize.seed, 1).
+    #[arg(long)]
+    pub seed: Option<u32>,
+    /// Only the knee and hip curves free (the lab's task 9), overriding
+    /// optimize.free_curves.
+    #[arg(long)]
+    pub knee_hip_only: bool,
+}
+
+/// The JSON summary of `jumper optimize --json`.
+#[derive(Serialize)]
+struct JsonReport<'a> {
+    settings: String,
+    output: String,
+    max_jump_height: f64,
+    final_normal_force: f64,
+    final_tangential_force: f64,
+    min_normal_force: f64,
+    max_normal_force: f64,
+    takeoff_time: Option<f64>,
+    feasible: bool,
+    violation: f64,
+    violations: &'a Violations,
+    search_height: f64,
+    search_violation: f64,
+    evaluations: usize,
+    seconds: f64,
+    stop_reason: StopReason,
+    converged: bool,
+    phases: &'a [PhaseReport],
+    free_variables: usize,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    error: Option<&'a str>,
+    summary: Option<&'a Summary>,
+}
+
+/// The default output path: `squat.toml` -> `squat.optimized.toml`.
+pub fn default_output(input: &Path) -> PathBuf {
+    let stem = input
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "settings".into());
+    input.with_file_name(format!("{stem}.optimized.toml"))
+}
+
+/// Runs `jumper optimize`.
+pub fn run_optimize(args: &OptimizeArgs) -> ExitCode {
+    let settings = match Settings::load(&args.settings) {
+        Ok(s) => s,
+        Err(e) => return fail(EXIT_USAGE, &e.to_string()),
+    };
+    let mut config = settings.optimize.clone().unwrap_or_default();
+    if let Some(b) = args.budget {
+        config.budget_seconds = b;
+    }
+    if let Some(n) = args.evaluations {
+        config.max_evaluations = n;
+        if args.budget.is_none() {
+            // An evaluation budget alone: no time limit to speak of.
+            config.budget_seconds = 1e9;
+        }
+    }
+    if let Some(seed) = args.seed {
+        config.seed = seed;
+    }
+    if args.knee_hip_only {
+        config.free_curves = vec!["knee".into(), "hip".into()];
+    }
+    let optimizer = match Optimizer::with_config(&settings, config) {
+        Ok(o) => o,
+        Err(e) => return fail(EXIT_USAGE, &format!("{}: {e}", args.settings.display())),
+    };
+    let output = args
+        .output
+        .clone()
+        .unwrap_or_else(|| default_output(&args.settings));
+
+    let bar = ProgressBar::with_draw_target(Some(1000), ProgressDrawTarget::stderr());
+    bar.set_style(
+        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar.enable_steady_tick(Duration::from_millis(200));
+    let stop = AtomicBool::new(false);
+    let trace = std::env::var_os("JUMPER_OPTIMIZE_TRACE").is_some();
+    let result = optimizer.run(&stop, |p| {
+        if trace && p.generation % 10 == 0 {
+            let v = &p.best.assessment.violations;
+            eprintln!(
+                "{} gen {} evals {} eps {:.3e} sigma {:.3e} | gen H {:.4} v {:.3} median v {:.3} | best H {:.4} v {:.4} [env {:.1} pull {:.1} fric {:.1} fN {:.1} fT {:.1} joint {:.2}]",
+                p.phase, p.generation, p.evaluations, p.epsilon, p.sigma,
+                p.generation_height, p.generation_violation, p.median_violation,
+                p.best.assessment.height, p.best.assessment.violation,
+                v.envelope, v.normal_force, v.friction, v.final_normal_force, v.final_tangential_force, v.joint_range
+            );
+        }
+        bar.set_position((p.budget_fraction * 1000.0) as u64);
+        let a = &p.best.assessment;
+        bar.set_message(format!(
+            "{} | best H {:.4} m, violation {:.3}{} | {} evals",
+            p.phase,
+            a.height,
+            a.violation,
+            if a.feasible() { "" } else { " (infeasible)" },
+            p.evaluations
+        ));
+    });
+    bar.finish_and_clear();
+
+    if let Err(e) = result.best.settings.save(&output) {
+        return fail(EXIT_USAGE, &e.to_string());
+    }
+    let best = &result.best.assessment;
+    if args.json {
+        let s = best.summary.as_ref();
+        let nan = f64::NAN;
+        let report = JsonReport {
+            settings: args.settings.display().to_string(),
+            output: output.display().to_string(),
+            max_jump_height: best.height,
+            final_normal_force: s.map_or(nan, |s| s.final_normal_force),
+            final_tangential_force: s.map_or(nan, |s| s.final_tangential_force),
+            min_normal_force: s.map_or(nan, |s| s.min_normal_force),
+            max_normal_force: s.map_or(nan, |s| s.max_normal_force),
+            takeoff_time: s.and_then(|s| s.takeoff_time),
+            feasible: best.feasible(),
+            violation: best.violation,
+            violations: &best.violations,
+            search_height: best.search_height,
+            search_violation: best.search_violation,
+            evaluations: result.evaluations,
+            seconds: result.seconds,
+            stop_reason: result.stop,
+            converged: result.converged,
+            phases: &result.phases,
+            free_variables: optimizer.problem().dim(),
+            error: best.error.as_deref(),
+            summary: s,
+        };
+        match serde_json::to_string_pretty(&report) {
+            Ok(t) => println!("{t}"),
+            Err(e) => return fail(EXIT_USAGE, &format!("JSON: {e}")),
+        }
+    } else {
+        print!("{}", text_report(&output, &result));
+    }
+    if best.feasible() {
+        ExitCode::SUCCESS
+    } else {
+        fail(
+            EXIT_INFEASIBLE,
+            &format!(
+                "the best candidate violates a constraint (total violation {:.4}); written anyway to {}",
+                best.violation,
+                output.display()
+            ),
+        )
+    }
+}
+
+fn text_report(output: &Path, r: &OptimizeResult) -> String {
+    let a = &r.best.assessment;
+    let v = &a.violations;
+    let mut t = String::new();
+    t.push_str(&format!("wrote {}\n", output.display()));
+    t.push_str(&format!(
+        "max jump height      {:.6} m ({})\n",
+        a.height,
+        if a.feasible() {
+            "feasible"
+        } else {
+            "INFEASIBLE"
+        }
+    ));
+    if let Some(s) = &a.summary {
+        t.push_str(&format!(
+            "final forces         F_N {:.3} N, F_T {:.3} N\n\
+             normal force         min {:.1} N, max {:.1} N ({:.2} body weights)\n",
+            s.final_normal_force,
+            s.final_tangential_force,
+            s.min_normal_force,
+            s.max_normal_force,
+            s.max_normal_force / s.body_weight
+        ));
+    }
+    t.push_str(&format!(
+        "violations           envelope {:.3} N m, pull {:.3} N, friction {:.3} N, \
+         final F_N {:.3} N, final F_T {:.3} N, joint range {:.4} deg\n",
+        v.envelope,
+        v.normal_force,
+        v.friction,
+        v.final_normal_force,
+        v.final_tangential_force,
+        v.joint_range
+    ));
+    t.push_str(&format!(
+        "evaluations          {} in {:.1} s; stopped: {}{}\n",
+        r.evaluations,
+        r.seconds,
+        r.stop,
+        if r.converged { " (converged)" } else { "" }
+    ));
+    for p in &r.phases {
+        t.push_str(&format!(
+            "  {:<9} {:>6} generations {:>8} evaluations {:>6.1} s  best feasible {:.4} m  stop {}\n",
+            p.phase.to_string(),
+            p.generations,
+            p.evaluations,
+            p.seconds,
+            p.best_feasible_height,
+            p.stop
+        ));
+    }
+    t
+}
+
+fn fail(code: u8, message: &str) -> ExitCode {
+    eprintln!("error: {message}");
+    ExitCode::from(code)
+}

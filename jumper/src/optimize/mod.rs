@@ -1,0 +1,809 @@
+//! Optimization mode (issue 6): the maximum-height jump with actuators a
+//! human could have.
+//!
+//! # The problem
+//! Maximize the jump height `H_max` (seed Eq. 4, [`crate::simulate`]) over
+//! the free control nodes (by default all 40; optionally the initial ankle,
+//! knee and hip angles and the duration), subject to, at every output sample
+//! of the simulation (1 ms, the same simulation as `jumper simulate`):
+//! - each joint torque inside its torque-angular-velocity envelope
+//!   ([`envelope`]);
+//! - `F_N >= 0` and, if switched on, `|F_T| <= mu F_N`;
+//! - at the final time `|F_N| <= tol` and `|F_T| <= tol` (taking off);
+//! - the anatomical joint ranges of [`crate::summary::JOINT_RANGES`]
+//!   (hyperextension: knee, hip >= 0, ankle >= -50 degrees, toe <= 0 with
+//!   the ground torque off; flexion: ankle <= 45, knee <= 145, hip <= 130,
+//!   toe >= -70);
+//! - locked curves (and locked nodes) keep their values.
+//!
+//! # The method, and why
+//! CMA-ES ([`cmaes`], Hansen's default parameters, twice the default
+//! population) with the epsilon-constrained ranking of Takahama & Sakai
+//! (2006, 2010: candidates whose total violation is below `epsilon` compare
+//! by height, others by violation; `epsilon` falls from the median
+//! violation of the first population to 0 over the first 70 % of a start),
+//! from `starts` independent starts (different random streams, the same
+//! initial mean: the input's nodes), then a local refinement: CMA-ES from
+//! the best point with a small step (`refine_sigma`) and strict
+//! feasibility-first ranking (epsilon = 0).
+//!
+//! Why not a gradient method: the objective and constraints come from a
+//! stiff simulation with kinks (the ground torque's `max`, the envelope's
+//! `max`, maxima over time of the constraint functions), so gradients
+//! are discontinuous and finite differences are noisy at the integrator's
+//! tolerance; every evaluation is a full simulation (about 0.3-1 ms in
+//! release), so 30 s give tens of thousands of evaluations, which is what
+//! CMA-ES on 40 variables needs. CMA-ES is invariant to the scaling and
+//! rotation of the search space (the nodes of one curve are strongly
+//! correlated) and needs no gradients; the epsilon method handles the
+//! near-equality take-off constraint (`|F_N(tf)| <= 1 N`) better than a
+//! fixed penalty. A failed simulation is an infeasible candidate.
+//!
+//! The search space is scaled: a node is `T / T0_ext` of its joint, bounded
+//! by the envelope's peaks (`[-E T0_flex, E T0_ext]`; a candidate outside is
+//! clamped and the clamped distance added to its objective).
+//!
+//! # Using it
+//! ```no_run
+//! use std::sync::atomic::AtomicBool;
+//! use jumper::optimize::{Optimizer, OptimizeSettings};
+//! use jumper::settings::Settings;
+//! let settings = Settings::load("squat.toml").unwrap();
+//! let mut config = settings.optimize.clone().unwrap_or_default();
+//! config.budget_seconds = 10.0;
+//! let optimizer = Optimizer::with_config(&settings, config).unwrap();
+//! let stop = AtomicBool::new(false);
+//! let result = optimizer.run(&stop, |p| {
+//!     println!("{} evaluations, best {:.3} m", p.evaluations, p.best.assessment.height)
+//! });
+//! result.best.settings.save("best.toml").unwrap();
+//! ```
+//!
+//! Results, defaults and their sources: `jumper/src/optimize/NOTES.md`.
+
+pub mod cmaes;
+pub mod envelope;
+pub mod cli;
+pub mod problem;
+
+use std::fmt;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use nalgebra::DVector;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+pub use envelope::{Envelopes, JointEnvelope};
+pub use problem::{Assessment, Problem, Variable, Violations, assess};
+
+use crate::settings::{CURVES, NODES, Settings};
+
+/// The `[optimize]` table of a settings file. Every key is optional; the
+/// defaults are those of [`OptimizeSettings::default`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct OptimizeSettings {
+    /// The curves the optimizer may change (default all four); the others
+    /// are locked.
+    pub free_curves: Vec<String>,
+    /// If given, only these node indices (0-9) of the free curves are free.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub free_nodes: Option<Vec<usize>>,
+    /// Whether the initial ankle, knee and hip angles are free (default false).
+    pub free_pose: bool,
+    /// Whether the duration is free (default false), within
+    /// `[duration_min, duration_max]` s (default 0.2-1.0).
+    pub free_duration: bool,
+    pub duration_min: f64,
+    pub duration_max: f64,
+    /// Whether `|F_T| <= mu F_N` is imposed (default true).
+    pub friction: bool,
+    /// `mu` (default 0.8).
+    pub friction_coefficient: f64,
+    /// Tolerance on `|F_N(tf)|` and `|F_T(tf)|`, N (default 1).
+    pub final_force_tolerance: f64,
+    /// Tolerance on `F_N >= 0` and the friction cone, N (default 1).
+    pub force_tolerance: f64,
+    /// Tolerance on the torque envelope, N m (default 1).
+    pub torque_tolerance: f64,
+    /// Tolerance on the joint ranges, degrees (default 0.005: half the
+    /// simulation summary's 0.01, so a solution never shows a violation in
+    /// `jumper simulate`).
+    pub angle_tolerance_deg: f64,
+    /// The torque-angular-velocity envelopes.
+    pub envelope: Envelopes,
+    /// Wall-time budget, s (default 30; `jumper optimize --budget`).
+    pub budget_seconds: f64,
+    /// Evaluation budget (default 0: none). With it (and no time limit
+    /// reached) a run is reproducible.
+    pub max_evaluations: usize,
+    /// Seed of the random streams (default 1).
+    pub seed: u32,
+    /// Independent CMA-ES starts before the refinement (default 2).
+    pub starts: usize,
+    /// Population size (default 0: twice CMA-ES's `4 + 3 ln n`).
+    pub population: usize,
+    /// Initial step of a start, in units of each joint's T0 (default 0.2).
+    pub sigma0: f64,
+    /// Initial step of the refinement (default 0.02).
+    pub refine_sigma: f64,
+    /// Share of the budget kept for the refinement (default 0.2).
+    pub refine_fraction: f64,
+}
+
+impl Default for OptimizeSettings {
+    fn default() -> Self {
+        OptimizeSettings {
+            free_curves: CURVES.iter().map(|c| c.to_string()).collect(),
+            free_nodes: None,
+            free_pose: false,
+            free_duration: false,
+            duration_min: 0.2,
+            duration_max: 1.0,
+            friction: true,
+            friction_coefficient: 0.8,
+            final_force_tolerance: 1.0,
+            force_tolerance: 1.0,
+            torque_tolerance: 1.0,
+            angle_tolerance_deg: 0.005,
+            envelope: Envelopes::DEFAULT,
+            budget_seconds: 30.0,
+            max_evaluations: 0,
+            seed: 1,
+            starts: 2,
+            population: 0,
+            sigma0: 0.2,
+            refine_sigma: 0.02,
+            refine_fraction: 0.2,
+        }
+    }
+}
+
+/// An unusable value in `[optimize]`; `key` is relative to the table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InvalidOptimizeSetting {
+    pub key: String,
+    pub problem: &'static str,
+}
+
+impl fmt::Display for InvalidOptimizeSetting {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "`optimize.{}` {}", self.key, self.problem)
+    }
+}
+
+impl std::error::Error for InvalidOptimizeSetting {}
+
+impl OptimizeSettings {
+    /// The task-9 variant: only the knee and hip curves free.
+    pub fn knee_and_hip() -> Self {
+        OptimizeSettings {
+            free_curves: vec!["knee".into(), "hip".into()],
+            ..Self::default()
+        }
+    }
+
+    /// Checks every value (the settings loader calls this).
+    pub fn validate(&self) -> Result<(), InvalidOptimizeSetting> {
+        let bad = |key: &str, problem: &'static str| {
+            Err(InvalidOptimizeSetting {
+                key: key.to_string(),
+                problem,
+            })
+        };
+        if let Some(c) = self
+            .free_curves
+            .iter()
+            .find(|c| !CURVES.contains(&c.as_str()))
+        {
+            let _ = c;
+            return bad(
+                "free_curves",
+                "names an unknown curve (expected toe, ankle, knee, hip)",
+            );
+        }
+        if let Some(nodes) = &self.free_nodes
+            && nodes.iter().any(|&n| n >= NODES)
+        {
+            return bad("free_nodes", "holds a node index above 9");
+        }
+        let positive = [
+            ("duration_min", self.duration_min),
+            ("duration_max", self.duration_max),
+            ("final_force_tolerance", self.final_force_tolerance),
+            ("force_tolerance", self.force_tolerance),
+            ("torque_tolerance", self.torque_tolerance),
+            ("angle_tolerance_deg", self.angle_tolerance_deg),
+            ("sigma0", self.sigma0),
+            ("refine_sigma", self.refine_sigma),
+        ];
+        for (key, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(key, "must be a positive number");
+            }
+        }
+        if self.duration_max < self.duration_min {
+            return bad("duration_max", "must not be below duration_min");
+        }
+        if !(self.friction_coefficient.is_finite() && self.friction_coefficient >= 0.0) {
+            return bad("friction_coefficient", "must not be negative");
+        }
+        if !(self.budget_seconds.is_finite() && self.budget_seconds >= 0.0) {
+            return bad("budget_seconds", "must be a non-negative number of seconds");
+        }
+        if !(self.refine_fraction.is_finite() && (0.0..1.0).contains(&self.refine_fraction)) {
+            return bad("refine_fraction", "must be at least 0 and below 1");
+        }
+        if self.starts == 0 || self.starts > 100 {
+            return bad("starts", "must be between 1 and 100");
+        }
+        if self.population == 1 || self.population > 10_000 {
+            return bad("population", "must be 0 (automatic) or 2-10000");
+        }
+        self.envelope.validate()
+    }
+}
+
+/// Why the optimizer (or one of its phases) stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StopReason {
+    /// The wall-time budget ran out.
+    Budget,
+    /// The evaluation budget ran out.
+    Evaluations,
+    /// The stop flag was raised.
+    Stopped,
+    /// The step size fell below the tolerance (`1e-7` T0) with feasible
+    /// candidates, or the heights of a whole population agreed to 1e-8 m
+    /// for 10 generations: converged.
+    Tolerance,
+    /// No better candidate for many generations (`50 + 30 n / lambda`).
+    Stagnation,
+    /// The covariance matrix became ill-conditioned (condition above 1e14).
+    IllConditioned,
+    /// Nothing to optimize (no free variable).
+    NothingFree,
+}
+
+impl StopReason {
+    pub fn name(self) -> &'static str {
+        match self {
+            StopReason::Budget => "budget",
+            StopReason::Evaluations => "evaluations",
+            StopReason::Stopped => "stopped",
+            StopReason::Tolerance => "tolerance",
+            StopReason::Stagnation => "stagnation",
+            StopReason::IllConditioned => "ill_conditioned",
+            StopReason::NothingFree => "nothing_free",
+        }
+    }
+
+    /// Whether the phase ended by itself rather than by a budget or flag.
+    pub fn converged(self) -> bool {
+        matches!(self, StopReason::Tolerance | StopReason::Stagnation)
+    }
+}
+
+impl fmt::Display for StopReason {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A phase of the run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Phase {
+    /// The evaluation of the input settings.
+    Initial,
+    /// Global CMA-ES start `k` (0-based).
+    Start(usize),
+    /// The local refinement from the best point.
+    Refine,
+}
+
+impl fmt::Display for Phase {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Phase::Initial => write!(f, "initial"),
+            Phase::Start(k) => write!(f, "start {}", k + 1),
+            Phase::Refine => write!(f, "refine"),
+        }
+    }
+}
+
+/// The best candidate so far.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Best {
+    pub settings: Settings,
+    pub assessment: Assessment,
+    /// The evaluation (1-based) that found it.
+    pub evaluation: usize,
+    pub phase: Phase,
+}
+
+/// What the progress callback sees, once per generation.
+#[derive(Debug, Clone, Copy)]
+pub struct Progress<'a> {
+    pub phase: Phase,
+    pub generation: usize,
+    pub evaluations: usize,
+    pub seconds: f64,
+    /// Share of the budget (time or evaluations, whichever is nearer) used.
+    pub budget_fraction: f64,
+    /// CMA-ES step size of the current phase (scaled units).
+    pub sigma: f64,
+    /// The current epsilon of the constraint ranking.
+    pub epsilon: f64,
+    /// Whether this generation improved the best.
+    pub improved: bool,
+    /// This generation's top-ranked candidate (height, violation) and the
+    /// median violation of its population.
+    pub generation_height: f64,
+    pub generation_violation: f64,
+    pub median_violation: f64,
+    pub best: &'a Best,
+}
+
+/// How one phase ended.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PhaseReport {
+    pub phase: Phase,
+    pub generations: usize,
+    pub evaluations: usize,
+    pub seconds: f64,
+    pub stop: StopReason,
+    /// The best height (m) found in this phase among feasible candidates (NaN if none).
+    pub best_feasible_height: f64,
+}
+
+/// The result of [`Optimizer::run`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct OptimizeResult {
+    pub best: Best,
+    pub evaluations: usize,
+    pub seconds: f64,
+    /// Why the run stopped: a budget, the flag, or the refinement's own
+    /// convergence reason.
+    pub stop: StopReason,
+    /// Whether the refinement phase converged (tolerance or stagnation).
+    pub converged: bool,
+    pub phases: Vec<PhaseReport>,
+}
+
+/// Ranking key of a candidate: (violation beyond epsilon, objective).
+fn key(a: &Assessment, boundary: f64, epsilon: f64) -> (f64, f64) {
+    let v = if a.violation <= epsilon {
+        0.0
+    } else {
+        a.violation
+    };
+    let f = if a.height.is_finite() {
+        -a.height + boundary
+    } else {
+        f64::INFINITY
+    };
+    (v, f)
+}
+
+/// The search's ranking key: the same on the search's view of the jump
+/// (cut at its first pull on the ground, [`problem::assess_result`]).
+fn search_key(a: &Assessment, boundary: f64, epsilon: f64) -> (f64, f64) {
+    let v = if a.search_violation <= epsilon {
+        0.0
+    } else {
+        a.search_violation
+    };
+    let f = if a.search_height.is_finite() {
+        -a.search_height + boundary
+    } else {
+        f64::INFINITY
+    };
+    (v, f)
+}
+
+fn better(a: (f64, f64), b: (f64, f64)) -> bool {
+    a.0 < b.0 || (a.0 == b.0 && a.1 < b.1)
+}
+
+/// Whether assessment `a` beats `b` as the run's best (strict feasibility first).
+fn better_best(a: &Assessment, b: &Assessment) -> bool {
+    better(key(a, 0.0, 0.0), key(b, 0.0, 0.0))
+}
+
+/// The optimizer of one settings file.
+#[derive(Debug, Clone)]
+pub struct Optimizer {
+    problem: Problem,
+}
+
+/// Why no optimizer could be made.
+#[derive(Debug, Clone, PartialEq)]
+pub enum OptimizeError {
+    InvalidSettings(String),
+    InvalidConfig(InvalidOptimizeSetting),
+}
+
+impl fmt::Display for OptimizeError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            OptimizeError::InvalidSettings(m) => write!(f, "invalid settings: {m}"),
+            OptimizeError::InvalidConfig(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for OptimizeError {}
+
+/// Budget bookkeeping.
+struct Clock {
+    start: Instant,
+    seconds: f64,
+    evaluations: usize,
+}
+
+impl Clock {
+    fn elapsed(&self) -> f64 {
+        self.start.elapsed().as_secs_f64()
+    }
+}
+
+impl Optimizer {
+    /// The optimizer of `settings` with its `[optimize]` table (or the defaults).
+    pub fn new(settings: &Settings) -> Result<Self, OptimizeError> {
+        Self::with_config(settings, settings.optimize.clone().unwrap_or_default())
+    }
+
+    /// The optimizer of `settings` with the given configuration (which
+    /// replaces the file's `[optimize]` table for this run; the best
+    /// settings keep the input's table).
+    pub fn with_config(settings: &Settings, config: OptimizeSettings) -> Result<Self, OptimizeError> {
+        settings
+            .validate()
+            .map_err(|e| OptimizeError::InvalidSettings(e.to_string()))?;
+        config.validate().map_err(OptimizeError::InvalidConfig)?;
+        Ok(Optimizer {
+            problem: Problem::new(settings, &config),
+        })
+    }
+
+    pub fn problem(&self) -> &Problem {
+        &self.problem
+    }
+
+    pub fn config(&self) -> &OptimizeSettings {
+        &self.problem.config
+    }
+
+    /// Runs until the budget is spent, the flag `stop` is raised, or the
+    /// refinement converges; calls `progress` after every generation.
+    /// Returns the best candidate found (never worse than the input).
+    pub fn run(&self, stop: &AtomicBool, mut progress: impl FnMut(&Progress)) -> OptimizeResult {
+        let p = &self.problem;
+        let c = &p.config;
+        let clock = Clock {
+            start: Instant::now(),
+            seconds: c.budget_seconds,
+            evaluations: c.max_evaluations,
+        };
+        let mut evaluations = 0usize;
+        let x0 = p.encode(&p.base);
+        let base = p.decode(&x0);
+        let first = assess(&base, c);
+        evaluations += 1;
+        let mut best = Best {
+            settings: base,
+            assessment: first,
+            evaluation: 1,
+            phase: Phase::Initial,
+        };
+        let mut phases = Vec::new();
+        progress(&Progress {
+            phase: Phase::Initial,
+            generation: 0,
+            evaluations,
+            seconds: clock.elapsed(),
+            budget_fraction: 0.0,
+            sigma: 0.0,
+            epsilon: 0.0,
+            improved: true,
+            generation_height: best.assessment.height,
+            generation_violation: best.assessment.violation,
+            median_violation: best.assessment.violation,
+            best: &best,
+        });
+        if p.dim() == 0 {
+            return OptimizeResult {
+                best,
+                evaluations,
+                seconds: clock.elapsed(),
+                stop: StopReason::NothingFree,
+                converged: true,
+                phases,
+            };
+        }
+        let n = p.dim();
+        let lambda = if c.population >= 2 {
+            c.population
+        } else {
+            2 * (4 + (3.0 * (n as f64).ln()).floor() as usize)
+        };
+        let mut plan: Vec<(Phase, f64)> = (0..c.starts)
+            .map(|k| (Phase::Start(k), (1.0 - c.refine_fraction) / c.starts as f64))
+            .collect();
+        if c.refine_fraction > 0.0 {
+            plan.push((Phase::Refine, c.refine_fraction));
+        }
+        let mut overall = StopReason::Tolerance;
+        for i in 0..plan.len() {
+            let (phase, weight) = plan[i];
+            let rest: f64 = plan[i..].iter().map(|(_, w)| w).sum();
+            let share = if rest > 0.0 { weight / rest } else { 1.0 };
+            // This phase's budget: its share of what is left.
+            let t0 = clock.elapsed();
+            let e0 = evaluations;
+            let phase_seconds = (clock.seconds - t0).max(0.0) * share;
+            let phase_evals = if clock.evaluations > 0 {
+                let left = clock.evaluations.saturating_sub(e0);
+                if left == 0 {
+                    overall = StopReason::Evaluations;
+                    break;
+                }
+                ((left as f64 * share).ceil() as usize).max(1)
+            } else {
+                0
+            };
+            let (mean, sigma, seed) = match phase {
+                Phase::Refine => (
+                    p.encode(&best.settings),
+                    c.refine_sigma,
+                    u64::from(c.seed) * 1000 + 999,
+                ),
+                Phase::Start(k) => (x0.clone(), c.sigma0, u64::from(c.seed) * 1000 + k as u64),
+                Phase::Initial => continue,
+            };
+            let report = self.phase(
+                phase,
+                mean,
+                sigma,
+                lambda,
+                seed,
+                PhaseBudget {
+                    t0,
+                    seconds: phase_seconds,
+                    e0,
+                    evaluations: phase_evals,
+                },
+                &clock,
+                &mut evaluations,
+                &mut best,
+                stop,
+                &mut progress,
+            );
+            phases.push(report);
+            overall = report.stop;
+            if matches!(report.stop, StopReason::Stopped) {
+                break;
+            }
+            let out_of_time = clock.elapsed() >= clock.seconds;
+            let out_of_evals = clock.evaluations > 0 && evaluations >= clock.evaluations;
+            if out_of_time || out_of_evals {
+                overall = if out_of_time {
+                    StopReason::Budget
+                } else {
+                    StopReason::Evaluations
+                };
+                break;
+            }
+        }
+        let converged = phases
+            .last()
+            .is_some_and(|r| r.phase == Phase::Refine && r.stop.converged());
+        OptimizeResult {
+            best,
+            evaluations,
+            seconds: clock.elapsed(),
+            stop: overall,
+            converged,
+            phases,
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn phase(
+        &self,
+        phase: Phase,
+        mean: DVector<f64>,
+        sigma: f64,
+        lambda: usize,
+        seed: u64,
+        budget: PhaseBudget,
+        clock: &Clock,
+        evaluations: &mut usize,
+        best: &mut Best,
+        stop: &AtomicBool,
+        progress: &mut impl FnMut(&Progress),
+    ) -> PhaseReport {
+        let p = &self.problem;
+        let c = &p.config;
+        let n = p.dim();
+        let mut cma = cmaes::Cmaes::new(mean, sigma, lambda, seed);
+        let stagnation_limit = 50 + (30 * n).div_ceil(cma.lambda);
+        let mut epsilon0: Option<f64> = match phase {
+            Phase::Refine => Some(0.0),
+            _ => None,
+        };
+        let mut phase_best: Option<(f64, f64)> = None;
+        let mut since_improvement = 0usize;
+        let mut flat_generations = 0usize;
+        let mut best_feasible_height = f64::NAN;
+        let stop_reason = loop {
+            if stop.load(Ordering::Relaxed) {
+                break StopReason::Stopped;
+            }
+            let used = budget.fraction(clock.elapsed(), *evaluations);
+            if clock.elapsed() >= clock.seconds || clock.elapsed() - budget.t0 >= budget.seconds {
+                break StopReason::Budget;
+            }
+            if budget.evaluations > 0 && *evaluations - budget.e0 >= budget.evaluations {
+                break StopReason::Evaluations;
+            }
+            let xs = cma.ask();
+            let candidates: Vec<(Settings, f64, Assessment)> = xs
+                .par_iter()
+                .map(|x| {
+                    let (clamped, distance) = p.clamp(x);
+                    let s = p.decode(&clamped);
+                    let a = assess(&s, c);
+                    (s, distance, a)
+                })
+                .collect();
+            *evaluations += candidates.len();
+            let eps0 = *epsilon0.get_or_insert_with(|| {
+                let mut v: Vec<f64> = candidates
+                    .iter()
+                    .map(|(_, _, a)| a.search_violation)
+                    .collect();
+                v.sort_by(f64::total_cmp);
+                let median = v[v.len() / 2];
+                if median >= problem::FAILED_VIOLATION {
+                    1e3
+                } else {
+                    median
+                }
+            });
+            // Epsilon falls as (1 - used / 0.7)^3 to 0 at 70 % of the phase.
+            let epsilon = if used < 0.7 {
+                eps0 * (1.0 - used / 0.7).powi(3)
+            } else {
+                0.0
+            };
+            let keys: Vec<(f64, f64)> = candidates
+                .iter()
+                .map(|(_, d, a)| search_key(a, *d, epsilon))
+                .collect();
+            let mut order: Vec<usize> = (0..keys.len()).collect();
+            order.sort_by(|&i, &j| {
+                keys[i]
+                    .0
+                    .total_cmp(&keys[j].0)
+                    .then(keys[i].1.total_cmp(&keys[j].1))
+            });
+            cma.tell(&xs, &order);
+            // The run's best (strict feasibility first).
+            let mut improved = false;
+            let gen_best = order[0];
+            for (s, _, a) in &candidates {
+                if a.feasible() && !(best_feasible_height >= a.height) {
+                    best_feasible_height = a.height;
+                }
+                if better_best(a, &best.assessment) {
+                    best.settings = s.clone();
+                    best.assessment = a.clone();
+                    best.evaluation = *evaluations;
+                    best.phase = phase;
+                    improved = true;
+                }
+            }
+            // Convergence tests, only once epsilon is 0.
+            let strict = key(&candidates[gen_best].2, 0.0, 0.0);
+            if epsilon == 0.0 {
+                match phase_best {
+                    Some(b) if !better((strict.0, strict.1 + 1e-9), b) => since_improvement += 1,
+                    _ => {
+                        phase_best = Some(strict);
+                        since_improvement = 0;
+                    }
+                }
+                let all_feasible = candidates.iter().all(|(_, _, a)| a.feasible());
+                let heights = candidates.iter().map(|(_, _, a)| a.height);
+                let hi = heights.clone().fold(f64::NEG_INFINITY, f64::max);
+                let lo = heights.fold(f64::INFINITY, f64::min);
+                if all_feasible && hi - lo < 1e-8 {
+                    flat_generations += 1;
+                } else {
+                    flat_generations = 0;
+                }
+            }
+            progress(&Progress {
+                phase,
+                generation: cma.generation,
+                evaluations: *evaluations,
+                seconds: clock.elapsed(),
+                budget_fraction: clock_fraction(clock, *evaluations),
+                sigma: cma.sigma,
+                epsilon,
+                improved,
+                generation_height: candidates[gen_best].2.search_height,
+                generation_violation: candidates[gen_best].2.search_violation,
+                median_violation: {
+                    let mut v: Vec<f64> = candidates
+                        .iter()
+                        .map(|(_, _, a)| a.search_violation)
+                        .collect();
+                    v.sort_by(f64::total_cmp);
+                    v[v.len() / 2]
+                },
+                best,
+            });
+            if epsilon == 0.0 {
+                if flat_generations >= 10
+                    || (cma.max_std() < 1e-7 && candidates[gen_best].2.feasible())
+                {
+                    break StopReason::Tolerance;
+                }
+                if since_improvement >= stagnation_limit {
+                    break StopReason::Stagnation;
+                }
+            }
+            if cma.condition() > 1e14 || !cma.sigma.is_finite() {
+                break StopReason::IllConditioned;
+            }
+        };
+        PhaseReport {
+            phase,
+            generations: cma.generation,
+            evaluations: *evaluations - budget.e0,
+            seconds: clock.elapsed() - budget.t0,
+            stop: stop_reason,
+            best_feasible_height,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+struct PhaseBudget {
+    t0: f64,
+    seconds: f64,
+    e0: usize,
+    evaluations: usize,
+}
+
+impl PhaseBudget {
+    /// Share of this phase's budget used (the larger of time and evaluations).
+    fn fraction(&self, now: f64, evaluations: usize) -> f64 {
+        let mut f = if self.seconds > 0.0 {
+            (now - self.t0) / self.seconds
+        } else {
+            1.0
+        };
+        if self.evaluations > 0 {
+            f = f.max((evaluations - self.e0) as f64 / self.evaluations as f64);
+        }
+        f.clamp(0.0, 1.0)
+    }
+}
+
+fn clock_fraction(clock: &Clock, evaluations: usize) -> f64 {
+    let mut f = if clock.seconds > 0.0 {
+        clock.elapsed() / clock.seconds
+    } else {
+        1.0
+    };
+    if clock.evaluations > 0 {
+        f = f.max(evaluations as f64 / clock.evaluations as f64);
+    }
+    f.clamp(0.0, 1.0)
+}
