@@ -311,12 +311,29 @@ fn quit_with_unsaved_changes_asks_first() {
 }
 
 #[test]
-fn optimization_mode_says_when_the_optimizer_is_missing() {
+fn optimization_mode_runs_the_optimizer_live() {
     let mut h = harness(JumperApp::new());
     click(&mut h, "Optimization");
-    click(&mut h, "Start optimization");
-    assert!(!h.state().optimization.running);
-    assert!(h.query_by_label_contains("not available yet").is_some());
+    h.get_by_label("Budget (s)").set_value_accesskit(1.0);
+    h.run();
+    assert_eq!(h.state().optimization_budget, 1.0);
+    h.get_by_label("Start optimization").click();
+    h.step();
+    h.step();
+    assert!(h.state().optimization.running);
+    assert!(h.query_by_label("Stop optimization").is_some());
+    let start = std::time::Instant::now();
+    while h.state().optimization.running && start.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        h.step();
+    }
+    let p = h.state().optimization.clone();
+    assert!(!p.running, "finished within its budget");
+    assert!(p.evaluations > 0);
+    assert!(p.best.is_some());
+    h.run();
+    click(&mut h, "Use the best jump");
+    assert_eq!(h.state().settings, *p.best.unwrap());
     click(&mut h, "Simulation");
     assert!(h.query_by_label("Initialize").is_some());
 }

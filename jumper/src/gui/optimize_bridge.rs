@@ -1,15 +1,14 @@
-//! The Optimization mode's link to the optimizer: it runs on its own thread
-//! and reports every generation through a channel, so the panel shows its
-//! progress live; Stop raises its stop flag.
-//!
-//! The optimizer (`jumper::optimize`) has not landed in this tree yet:
-//! [`start`] says so, and the panel shows the message.
+//! The Optimization mode's link to `jumper::optimize`: the optimizer runs on
+//! its own thread and reports every generation through a channel, so the
+//! panel shows its progress live; Stop raises its stop flag.
 
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::sync::mpsc;
+use std::thread;
 
 use super::app::OptimizationProgress;
+use crate::optimize::Optimizer;
 use crate::settings::Settings;
 
 /// A running optimization: its progress channel and stop flag.
@@ -18,10 +17,47 @@ pub struct Running {
     pub stop: Arc<AtomicBool>,
 }
 
-/// Starts the optimizer on `settings` with a wall-time budget in seconds.
-pub fn start(_settings: &Settings, _budget_seconds: f64) -> Result<Running, String> {
-    Err(
-        "the optimizer is not available yet; use Simulation mode and edit the torques by hand"
-            .into(),
-    )
+/// Starts the optimizer on `settings` (its `[optimize]` table, or the
+/// defaults) with a wall-time budget in seconds.
+pub fn start(settings: &Settings, budget_seconds: f64) -> Result<Running, String> {
+    let mut config = settings.optimize.clone().unwrap_or_default();
+    config.budget_seconds = budget_seconds;
+    let optimizer = Optimizer::with_config(settings, config).map_err(|e| e.to_string())?;
+    let (tx, rx) = mpsc::channel();
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    let _ = tx.send(OptimizationProgress {
+        running: true,
+        message: "starting".into(),
+        ..Default::default()
+    });
+    thread::Builder::new()
+        .name("jumper-optimizer".into())
+        .spawn(move || {
+            let result = optimizer.run(&flag, |p| {
+                let _ = tx.send(OptimizationProgress {
+                    running: true,
+                    iteration: p.generation,
+                    evaluations: p.evaluations,
+                    best_height: Some(p.best.assessment.height).filter(|h| h.is_finite()),
+                    feasible: p.best.assessment.feasible(),
+                    budget_fraction: p.budget_fraction,
+                    message: format!("{}, {:.1} s", p.phase, p.seconds),
+                    best: None,
+                });
+            });
+            let a = &result.best.assessment;
+            let _ = tx.send(OptimizationProgress {
+                running: false,
+                iteration: result.phases.iter().map(|p| p.generations).sum(),
+                evaluations: result.evaluations,
+                best_height: Some(a.height).filter(|h| h.is_finite()),
+                feasible: a.feasible(),
+                budget_fraction: 1.0,
+                message: format!("finished ({}) after {:.1} s", result.stop, result.seconds),
+                best: Some(Box::new(result.best.settings.clone())),
+            });
+        })
+        .map_err(|e| format!("could not start the optimizer thread: {e}"))?;
+    Ok(Running { progress: rx, stop })
 }
