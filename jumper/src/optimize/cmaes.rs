@@ -159,15 +159,15 @@ impl Cmaes {
         let yw = (&self.mean - &old) / self.sigma;
         // C^-1/2 y_w = B D^-1 B^T y_w
         let inv_sqrt = &self.b * (self.b.transpose() * &yw).component_div(&self.d);
-        self.ps = (1.0 - self.cs) * &self.ps
-            + (self.cs * (2.0 - self.cs) * self.mueff).sqrt() * inv_sqrt;
+        self.ps =
+            (1.0 - self.cs) * &self.ps + (self.cs * (2.0 - self.cs) * self.mueff).sqrt() * inv_sqrt;
         let g = (self.generation + 1) as f64;
         let ps_norm = self.ps.norm();
         let hsig = ps_norm / (1.0 - (1.0 - self.cs).powf(2.0 * g)).sqrt() / self.chi_n
             < 1.4 + 2.0 / (n as f64 + 1.0);
         let h = if hsig { 1.0 } else { 0.0 };
-        self.pc = (1.0 - self.cc) * &self.pc
-            + h * (self.cc * (2.0 - self.cc) * self.mueff).sqrt() * &yw;
+        self.pc =
+            (1.0 - self.cc) * &self.pc + h * (self.cc * (2.0 - self.cc) * self.mueff).sqrt() * &yw;
         let mut rank_mu = DMatrix::zeros(n, n);
         for (w, &i) in self.weights.iter().zip(order) {
             let y = (&xs[i] - &old) / self.sigma;
@@ -208,6 +208,10 @@ impl Cmaes {
     pub fn condition(&self) -> f64 {
         let max = self.d.max();
         let min = self.d.min();
-        if min > 0.0 { (max / min).powi(2) } else { f64::INFINITY }
+        if min > 0.0 {
+            (max / min).powi(2)
+        } else {
+            f64::INFINITY
+        }
     }
 }

@@ -61,9 +61,9 @@
 //!
 //! Results, defaults and their sources: `jumper/src/optimize/NOTES.md`.
 
+pub mod cli;
 pub mod cmaes;
 pub mod envelope;
-pub mod cli;
 pub mod problem;
 
 use std::fmt;
@@ -459,7 +459,10 @@ impl Optimizer {
     /// The optimizer of `settings` with the given configuration (which
     /// replaces the file's `[optimize]` table for this run; the best
     /// settings keep the input's table).
-    pub fn with_config(settings: &Settings, config: OptimizeSettings) -> Result<Self, OptimizeError> {
+    pub fn with_config(
+        settings: &Settings,
+        config: OptimizeSettings,
+    ) -> Result<Self, OptimizeError> {
         settings
             .validate()
             .map_err(|e| OptimizeError::InvalidSettings(e.to_string()))?;
@@ -636,6 +639,8 @@ impl Optimizer {
             _ => None,
         };
         let mut phase_best: Option<(f64, f64)> = None;
+        let mut elite: Option<DVector<f64>> = Some(cma.mean.clone());
+        let mut elite_key: Option<(f64, f64)> = None;
         let mut since_improvement = 0usize;
         let mut flat_generations = 0usize;
         let mut best_feasible_height = f64::NAN;
@@ -650,7 +655,14 @@ impl Optimizer {
             if budget.evaluations > 0 && *evaluations - budget.e0 >= budget.evaluations {
                 break StopReason::Evaluations;
             }
-            let xs = cma.ask();
+            let mut xs = cma.ask();
+            // Elitism by injection (Hansen 2011, "Injecting external
+            // solutions into CMA-ES"): the phase's best point so far takes
+            // the last slot, so a rugged landscape cannot pull the mean away
+            // from it unnoticed.
+            if let (Some(x), Some(last)) = (&elite, xs.last_mut()) {
+                *last = x.clone();
+            }
             let candidates: Vec<(Settings, f64, Assessment)> = xs
                 .par_iter()
                 .map(|x| {
@@ -691,12 +703,24 @@ impl Optimizer {
                     .total_cmp(&keys[j].0)
                     .then(keys[i].1.total_cmp(&keys[j].1))
             });
+            let top = order[0];
+            if elite_key.is_none_or(|k| better(keys[top], k)) {
+                elite_key = Some(keys[top]);
+                elite = Some(xs[top].clone());
+            } else if let Some(k) = elite_key.as_mut() {
+                // Epsilon moved: re-rank the elite under the current epsilon.
+                if let Some(i) = xs.len().checked_sub(1) {
+                    *k = keys[i];
+                }
+            }
             cma.tell(&xs, &order);
             // The run's best (strict feasibility first).
             let mut improved = false;
             let gen_best = order[0];
             for (s, _, a) in &candidates {
-                if a.feasible() && !(best_feasible_height >= a.height) {
+                if a.feasible()
+                    && (best_feasible_height.is_nan() || a.height > best_feasible_height)
+                {
                     best_feasible_height = a.height;
                 }
                 if better_best(a, &best.assessment) {

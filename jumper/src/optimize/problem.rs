@@ -290,12 +290,12 @@ fn scan(
     let mut sums = [0.0; 4];
     for s in samples {
         let mut worst = [0.0_f64; 4];
-        for j in 0..4 {
+        for (j, name) in CURVES.iter().enumerate() {
             let e = env.excess(j, s.u[j], s.actuator[j]);
             worst[0] = worst[0].max(e - config.torque_tolerance);
             if e > v.envelope || e.is_nan() {
                 v.envelope = if e.is_nan() { f64::INFINITY } else { e };
-                v.envelope_joint = Some(CURVES[j]);
+                v.envelope_joint = Some(name);
                 v.envelope_time = s.t;
             }
         }
@@ -323,9 +323,9 @@ fn scan(
     }
     let count = samples.len().max(1) as f64;
     v.means = sums.map(|x| x / count);
-    let (fn_end, ft_end) = samples
-        .last()
-        .map_or((f64::NAN, f64::NAN), |s| (s.normal_force, s.tangential_force));
+    let (fn_end, ft_end) = samples.last().map_or((f64::NAN, f64::NAN), |s| {
+        (s.normal_force, s.tangential_force)
+    });
     v.final_normal_force = fn_end.abs();
     v.final_tangential_force = ft_end.abs();
     for x in [

@@ -1,0 +1,330 @@
+//! The optimizer (issue 6): envelope shape, the [optimize] table, a small
+//! problem with a known optimum found by an independent grid search,
+//! constraints re-checked by re-simulation, locked curves, budgets and the
+//! stop flag, and `jumper optimize` end to end. Budgets are tiny: debug
+//! simulations take tens to hundreds of milliseconds.
+
+use std::process::Command;
+use std::sync::atomic::AtomicBool;
+
+use jumper::eom::Model;
+use jumper::optimize::{
+    Envelopes, OptimizeSettings, Optimizer, StopReason, assess, envelope::JointEnvelope,
+};
+use jumper::settings::{Pose, Settings};
+use jumper::simulate::{SimOptions, simulate};
+use jumper::statics;
+
+fn static_settings() -> Settings {
+    statics::initial_settings(&Model::default(), Pose::default(), false, false).unwrap()
+}
+
+#[test]
+fn the_envelope_has_the_hill_shape() {
+    let e = Envelopes::DEFAULT;
+    let JointEnvelope {
+        extension_t0: t0,
+        extension_omega_max: wmax,
+        ..
+    } = e.knee;
+    // Extension speed is -u (angles positive in flexion).
+    assert_eq!(e.limits(2, 0.0).1, t0);
+    assert_eq!(e.limits(2, -wmax).1, 0.0);
+    assert_eq!(e.limits(2, -2.0 * wmax).1, 0.0);
+    // Concentric: decreasing and concave up (hyperbola).
+    let mut last = t0;
+    for i in 1..20 {
+        let t = e.limits(2, -wmax * i as f64 / 20.0).1;
+        assert!(t < last && t > 0.0, "{t} {last}");
+        last = t;
+    }
+    let mid = e.limits(2, -wmax / 2.0).1;
+    assert!(mid < t0 / 2.0, "hyperbola lies below the line: {mid}");
+    // Eccentric: rises towards 1.4 T0, never above.
+    let far = e.limits(2, 1e4).1;
+    assert!((far / t0 - 1.4).abs() < 0.01, "{far}");
+    assert!(e.limits(2, 5.0).1 > t0 && e.limits(2, 5.0).1 < 1.4 * t0);
+    // Slope ratio at zero: 4.3 times the concentric slope.
+    let h = 1e-6;
+    let conc = (t0 - e.limits(2, -h).1) / h;
+    let ecc = (e.limits(2, h).1 - t0) / h;
+    assert!((ecc / conc - 4.3).abs() < 1e-3, "{}", ecc / conc);
+    // Flexion side mirrors it with the flexion constants.
+    assert_eq!(e.limits(2, 0.0).0, -e.knee.flexion_t0);
+    assert_eq!(e.limits(2, e.knee.flexion_omega_max).0, 0.0);
+    // Excess outside, zero inside.
+    assert_eq!(e.excess(2, 0.0, t0), 0.0);
+    assert!((e.excess(2, 0.0, t0 + 10.0) - 10.0).abs() < 1e-12);
+    assert!((e.excess(2, 0.0, -e.knee.flexion_t0 - 5.0) - 5.0).abs() < 1e-12);
+}
+
+#[test]
+fn the_optimize_table_loads_saves_and_is_checked() {
+    let mut text = static_settings().to_toml_string();
+    text.push_str(
+        "\n[optimize]\nfree_curves = [\"knee\", \"hip\"]\nfriction_coefficient = 0.5\n\
+         [optimize.envelope.knee]\nextension_t0 = 450.0\nextension_omega_max = 19.0\n\
+         flexion_t0 = 200.0\nflexion_omega_max = 18.0\n",
+    );
+    let s = Settings::from_toml_str(&text, "opt.toml").unwrap();
+    let o = s.optimize.clone().unwrap();
+    assert_eq!(o.free_curves, ["knee", "hip"]);
+    assert_eq!(o.friction_coefficient, 0.5);
+    assert_eq!(o.final_force_tolerance, 1.0, "defaults fill the rest");
+    assert_eq!(o.envelope.knee.extension_t0, 450.0);
+    assert_eq!(o.envelope.hip, Envelopes::DEFAULT.hip);
+    let back = Settings::from_toml_str(&s.to_toml_string(), "back.toml").unwrap();
+    assert_eq!(back, s);
+    // Without the table nothing is written.
+    assert!(!static_settings().to_toml_string().contains("[optimize"));
+
+    let bad = text.replace("friction_coefficient = 0.5", "friction_coefficient = -1.0");
+    let e = Settings::from_toml_str(&bad, "opt.toml").unwrap_err();
+    assert_eq!(e.key(), Some("optimize.friction_coefficient"), "{e}");
+    let bad = text.replace("\"hip\"]", "\"hips\"]");
+    let e = Settings::from_toml_str(&bad, "opt.toml").unwrap_err();
+    assert_eq!(e.key(), Some("optimize.free_curves"), "{e}");
+    let bad = text.replace("friction_coefficient", "friction_coeff");
+    assert!(Settings::from_toml_str(&bad, "opt.toml").is_err());
+}
+
+/// The small problem: the last two knee nodes free, everything else locked
+/// at the static torques, a 0.2 s duration (cheap in debug), take-off not
+/// required (huge final-force tolerance) and friction off: how high can a
+/// late knee push throw the mass centre within the envelope, F_N >= 0 and
+/// the joint ranges?
+fn two_node_problem() -> (Settings, OptimizeSettings) {
+    let mut s = static_settings();
+    s.controls.duration = 0.2;
+    let config = OptimizeSettings {
+        free_curves: vec!["knee".into()],
+        free_nodes: Some(vec![8, 9]),
+        final_force_tolerance: 1e7,
+        friction: false,
+        budget_seconds: 600.0,
+        max_evaluations: 500,
+        starts: 1,
+        population: 8,
+        sigma0: 0.2,
+        refine_sigma: 0.01,
+        refine_fraction: 0.4,
+        ..OptimizeSettings::default()
+    };
+    (s, config)
+}
+
+#[test]
+fn a_two_node_problem_reaches_the_grid_optimum() {
+    let (base, config) = two_node_problem();
+    // Independent grid search over the box, then a finer one around its best.
+    let eval = |a: f64, b: f64| {
+        let mut s = base.clone();
+        s.controls.knee[8] = a;
+        s.controls.knee[9] = b;
+        let r = assess(&s, &config);
+        if r.feasible() {
+            r.height
+        } else {
+            f64::NEG_INFINITY
+        }
+    };
+    let grid = |lo: [f64; 2], hi: [f64; 2], n: usize| {
+        let mut best = (f64::NEG_INFINITY, 0.0, 0.0);
+        for i in 0..n {
+            for j in 0..n {
+                let a = lo[0] + (hi[0] - lo[0]) * i as f64 / (n - 1) as f64;
+                let b = lo[1] + (hi[1] - lo[1]) * j as f64 / (n - 1) as f64;
+                let h = eval(a, b);
+                if h > best.0 {
+                    best = (h, a, b);
+                }
+            }
+        }
+        best
+    };
+    let (lo, hi) = (-350.0, 700.0);
+    let coarse = grid([lo, lo], [hi, hi], 9);
+    let step = (hi - lo) / 8.0;
+    let fine = grid(
+        [coarse.1 - step, coarse.2 - step],
+        [coarse.1 + step, coarse.2 + step],
+        9,
+    );
+    assert!(fine.0.is_finite(), "the grid found no feasible point");
+
+    let optimizer = Optimizer::with_config(&base, config.clone()).unwrap();
+    let result = optimizer.run(&AtomicBool::new(false), |_| {});
+    let best = &result.best;
+    assert!(best.assessment.feasible(), "{:?}", best.assessment);
+    let [a, b] = [
+        best.settings.controls.knee[8],
+        best.settings.controls.knee[9],
+    ];
+    let fine_step = 2.0 * step / 8.0;
+    eprintln!(
+        "grid best {:.6} m at ({:.1}, {:.1}); optimizer {:.6} m at ({a:.1}, {b:.1}), {} evaluations, stop {}",
+        fine.0, fine.1, fine.2, best.assessment.height, result.evaluations, result.stop
+    );
+    // At least as high as the grid's best (up to the grid's resolution)...
+    assert!(
+        best.assessment.height >= fine.0 - 2e-3,
+        "optimizer {} below the grid's {}",
+        best.assessment.height,
+        fine.0
+    );
+    // ...and near its location.
+    assert!(
+        (a - fine.1).abs() <= 2.0 * fine_step && (b - fine.2).abs() <= 2.0 * fine_step,
+        "optimizer at ({a}, {b}), grid at ({}, {})",
+        fine.1,
+        fine.2
+    );
+
+    // Locked curves and nodes untouched, bit for bit.
+    let s = &best.settings;
+    assert_eq!(s.controls.toe, base.controls.toe);
+    assert_eq!(s.controls.ankle, base.controls.ankle);
+    assert_eq!(s.controls.hip, base.controls.hip);
+    assert_eq!(s.controls.knee[..8], base.controls.knee[..8]);
+    assert_eq!(s.pose, base.pose);
+    assert_eq!(s.controls.duration, base.controls.duration);
+
+    // Re-simulation (through a saved file) reproduces the height exactly,
+    // and the constraints hold on the re-simulated time series.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("best.toml");
+    s.save(&path).unwrap();
+    let again = simulate(&Settings::load(&path).unwrap(), &SimOptions::default()).unwrap();
+    assert_eq!(
+        again.summary.max_jump_height.to_bits(),
+        best.assessment.height.to_bits()
+    );
+    let env = &config.envelope;
+    for sample in &again.samples {
+        assert!(sample.normal_force >= -config.force_tolerance);
+        assert!(
+            sample.tangential_force.abs()
+                <= config.friction_coefficient * sample.normal_force + config.force_tolerance
+        );
+        for j in 0..4 {
+            assert!(
+                env.excess(j, sample.u[j], sample.actuator[j]) <= config.torque_tolerance,
+                "envelope at t = {}",
+                sample.t
+            );
+        }
+    }
+    assert!(again.summary.hyperextension.is_empty() && again.summary.hyperflexion.is_empty());
+}
+
+#[test]
+fn budgets_and_the_stop_flag_end_runs_cleanly() {
+    let (base, mut config) = two_node_problem();
+    // An evaluation budget: exactly that many (rounded up to whole
+    // populations) and reproducible.
+    config.max_evaluations = 20;
+    let run = || {
+        Optimizer::with_config(&base, config.clone())
+            .unwrap()
+            .run(&AtomicBool::new(false), |_| {})
+    };
+    let r = run();
+    assert_eq!(r.stop, StopReason::Evaluations);
+    assert!(
+        r.evaluations >= 20 && r.evaluations <= 20 + 2 * 8,
+        "{}",
+        r.evaluations
+    );
+    assert_eq!(r.best, run().best, "an evaluation budget is reproducible");
+
+    // A time budget on the full problem: stops, returns the best so far.
+    let mut full = OptimizeSettings {
+        budget_seconds: 0.2,
+        population: 4,
+        ..OptimizeSettings::default()
+    };
+    full.starts = 1;
+    let base = static_settings();
+    let r = Optimizer::with_config(&base, full)
+        .unwrap()
+        .run(&AtomicBool::new(false), |_| {});
+    assert_eq!(r.stop, StopReason::Budget);
+    assert!(r.evaluations >= 1);
+    assert!(r.best.assessment.summary.is_some());
+
+    // The stop flag, raised from the progress callback.
+    let stop = AtomicBool::new(false);
+    let mut calls = 0;
+    let r = Optimizer::with_config(&base, OptimizeSettings::default())
+        .unwrap()
+        .run(&stop, |p| {
+            calls += 1;
+            assert!(p.evaluations >= 1);
+            stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        });
+    assert_eq!(r.stop, StopReason::Stopped);
+    assert_eq!(calls, 1, "stopped before the first generation");
+    assert_eq!(r.evaluations, 1);
+    assert_eq!(r.best.settings, base);
+}
+
+#[test]
+fn jumper_optimize_writes_a_file_that_reproduces_its_height() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("squat.toml");
+    let (mut base, mut config) = two_node_problem();
+    config.max_evaluations = 16;
+    base.optimize = Some(config);
+    base.save(&input).unwrap();
+    let before = std::fs::read(&input).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_jumper"))
+        .args(["optimize", "--json", "--settings"])
+        .arg(&input)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(std::fs::read(&input).unwrap(), before, "input untouched");
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in [
+        "max_jump_height",
+        "final_normal_force",
+        "final_tangential_force",
+        "min_normal_force",
+        "violations",
+        "evaluations",
+        "seconds",
+        "stop_reason",
+    ] {
+        assert!(report.get(key).is_some(), "missing {key}");
+    }
+    assert_eq!(report["stop_reason"], "evaluations");
+    let best = dir.path().join("squat.optimized.toml");
+    let s = Settings::load(&best).unwrap();
+    let h = simulate(&s, &SimOptions::default())
+        .unwrap()
+        .summary
+        .max_jump_height;
+    assert_eq!(h, report["max_jump_height"].as_f64().unwrap());
+    // Re-running `jumper simulate` on it prints the same number.
+    let sim = Command::new(env!("CARGO_BIN_EXE_jumper"))
+        .args(["simulate", "--json", "--settings"])
+        .arg(&best)
+        .output()
+        .unwrap();
+    let sim: serde_json::Value = serde_json::from_slice(&sim.stdout).unwrap();
+    assert_eq!(sim["max_jump_height"], report["max_jump_height"]);
+
+    // A bad file is a usage error, not a panic.
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "format = 3").unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_jumper"))
+        .args(["optimize", "--settings"])
+        .arg(&bad)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+}
