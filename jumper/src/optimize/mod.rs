@@ -130,6 +130,10 @@ pub struct OptimizeSettings {
     pub refine_sigma: f64,
     /// Share of the budget kept for the refinement (default 0.2).
     pub refine_fraction: f64,
+    /// Take-off repair steps per candidate (default 2; 0: off): Newton
+    /// steps on the free last nodes towards `F(tf) = 0`
+    /// ([`problem::repair_takeoff`]). Each costs one more simulation.
+    pub takeoff_repair: usize,
 }
 
 impl Default for OptimizeSettings {
@@ -156,6 +160,7 @@ impl Default for OptimizeSettings {
             sigma0: 0.2,
             refine_sigma: 0.02,
             refine_fraction: 0.2,
+            takeoff_repair: 2,
         }
     }
 }
@@ -668,10 +673,18 @@ impl Optimizer {
                 .map(|x| {
                     let (clamped, distance) = p.clamp(x);
                     let s = p.decode(&clamped);
-                    let a = assess(&s, c);
-                    (s, distance, a)
+                    if c.takeoff_repair > 0 {
+                        let (s, a) = problem::repair_takeoff(p, s, c.takeoff_repair);
+                        (s, distance, a)
+                    } else {
+                        let a = assess(&s, c);
+                        (s, distance, a)
+                    }
                 })
                 .collect();
+            // Baldwinian: candidates are ranked by their repaired jumps but
+            // CMA-ES learns from the points it sampled (writing the repaired
+            // points back made the step size explode).
             *evaluations += candidates.len();
             let eps0 = *epsilon0.get_or_insert_with(|| {
                 let mut v: Vec<f64> = candidates

@@ -421,3 +421,99 @@ pub fn assess_result(
         error,
     }
 }
+
+/// The take-off repair: `F(tf) = m (J u' + Jdot u + g y)` with
+/// `u' = M^-1 (B (T + T_p) - c - g)` is affine in the torques at `tf`,
+/// which are the last nodes (a spline interpolates its nodes). So the
+/// minimum-norm change of the free last nodes that zeroes `F(tf)` at the
+/// simulated final state is one 2 x k solve; the state itself moves with
+/// the nodes, so the step is repeated (`iterations` times at most) and kept
+/// only while the search's measure improves. Returns the repaired settings
+/// and their assessment (the input's if nothing improved).
+pub fn repair_takeoff(
+    problem: &Problem,
+    settings: Settings,
+    iterations: usize,
+) -> (Settings, Assessment) {
+    let config = &problem.config;
+    let free_last: Vec<(usize, usize)> = problem
+        .variables
+        .iter()
+        .enumerate()
+        .filter_map(|(i, v)| match *v {
+            Variable::Node { curve, node } if node == NODES - 1 => Some((i, curve)),
+            _ => None,
+        })
+        .collect();
+    let run = |s: &Settings| -> (Assessment, Option<SimResult>) {
+        match simulate::simulate(s, &sim_options()) {
+            Ok(r) => (assess_result(s, config, &r, None), Some(r)),
+            Err(_) => (assess(s, config), None),
+        }
+    };
+    let (mut best_a, mut result) = run(&settings);
+    let mut best_s = settings;
+    if free_last.is_empty() {
+        return (best_s, best_a);
+    }
+    for _ in 0..iterations {
+        let tol = config.final_force_tolerance;
+        if best_a.violations.final_normal_force <= tol
+            && best_a.violations.final_tangential_force <= tol
+        {
+            break;
+        }
+        let Some(r) = result.as_ref() else { break };
+        let Some(last) = r.samples.last() else { break };
+        let Ok(jumper) = simulate::Jumper::new(&best_s) else {
+            break;
+        };
+        let mut y = simulate::State::zeros();
+        for j in 0..4 {
+            y[j] = last.q[j];
+            y[4 + j] = last.u[j];
+        }
+        let e = jumper.evaluate(last.t, &y);
+        let b = jumper.model().actuator_map();
+        let m = jumper.model().total_mass();
+        // A = m J M^-1 B, columns of the free last nodes.
+        let k = free_last.len();
+        let mut a = nalgebra::DMatrix::<f64>::zeros(2, k);
+        for (col, &(_, curve)) in free_last.iter().enumerate() {
+            let bc = simulate::Joints::from_fn(|i, _| b[(i, curve)]);
+            let Some(x) = simulate::solve_spd(&e.terms.eom.mass_matrix, &bc) else {
+                return (best_s, best_a);
+            };
+            let f = m * (e.terms.com_jacobian * x);
+            a[(0, col)] = f.x;
+            a[(1, col)] = f.y;
+        }
+        let rhs = nalgebra::DVector::from_vec(vec![-e.ground_force.x, -e.ground_force.y]);
+        // Minimum norm: dT = A^T (A A^T)^-1 rhs (least squares if rank 1).
+        let aat = &a * a.transpose();
+        let Some(w) = aat.clone().lu().solve(&rhs).or_else(|| {
+            let svd = aat.svd(true, true);
+            svd.solve(&rhs, 1e-12).ok()
+        }) else {
+            break;
+        };
+        let dt = a.transpose() * w;
+        let mut s = best_s.clone();
+        for (col, &(_, curve)) in free_last.iter().enumerate() {
+            let node = &mut s.controls.curves_mut()[curve][NODES - 1];
+            *node += dt[col];
+        }
+        // Keep inside the search box.
+        let x = problem.encode(&s);
+        let s = problem.decode(&x);
+        let (a2, r2) = run(&s);
+        if a2.search_violation < best_a.search_violation {
+            best_s = s;
+            best_a = a2;
+            result = r2;
+        } else {
+            break;
+        }
+    }
+    (best_s, best_a)
+}
