@@ -45,7 +45,8 @@
 //! the best of orders k-1, k, k+1 is taken, the step changes only if the factor
 //! leaves [0.9, 2) or the order changes, and factors are clamped to [0.5, 2.1];
 //! in between, a step whose error exceeded the target 1/bias is shortened at
-//! once ([`BdfConfig::shrink_every_step`]). Steps aim at CVODE's error biases.
+//! once ([`BdfConfig::shrink_every_step`]). Steps aim below the tolerance by
+//! CVODE's error biases scaled by 10/6 ([`ERROR_BIAS`]).
 //! For problems whose states cannot be negative, [`BdfConfig::non_negative`]
 //! enforces y >= 0 as CVODE's inequality constraints do.
 //!
@@ -129,11 +130,20 @@ pub const STEP_CHANGE_THRESHOLD: f64 = 2.0;
 /// chosen: the step aims at an error norm of 1/bias rather than 1, which buys
 /// accuracy and fewer rejections for a few more steps (CVODE's `BIAS1`,
 /// `BIAS2`, `BIAS3` = 6, 6, 10 play this role; scipy and diffsol use 1 with a
-/// safety factor 0.9). CVODE's values: with the plain BDFs, a Newton
-/// coefficient of 0.01 and [`BdfConfig::shrink_every_step`], the mean end-point
-/// digits over rtol = 1e-6 x 0.5 .. 2 on the test set were 5.75 with bias 4,
-/// 5.95 with 6, for 0-6 % more f evaluations.
-pub const ERROR_BIAS: [f64; 3] = [6.0, 6.0, 10.0];
+/// safety factor 0.9). Ours are CVODE's scaled by 10/6: a uniformly stricter
+/// target, not a different method. The end-point error of Van der Pol
+/// mu = 1000 is a phase error summed over the slow branches, where the BDF
+/// local errors all have one sign, so it grows with the error level the steps
+/// run at (measured against an rtol = 1e-12 reference, the estimate C_k ||d||
+/// is within ~20 % of the true local error there on average). With CVODE's
+/// values that case reached 4.95 digits at rtol = 1e-6 (diffsol 0.19: 5.0),
+/// with these 5.52; over 31 tolerances rtol = 1e-6 x 10^(j/30), |j| <= 15,
+/// the mean digits rose on all seven test-set problems (+0.02 .. +0.38,
+/// vdpolm 5.09 -> 5.32) for 3 % more f evaluations at rtol = 1e-6 (13 % more
+/// steps), about what tightening rtol by the same factor costs. Bias 7 and 8
+/// also raised the means but left Robertson below diffsol's 6.6 digits at
+/// rtol = 1e-6 and E5 failing at 1e-3 (bias 8).
+pub const ERROR_BIAS: [f64; 3] = [10.0, 10.0, 50.0 / 3.0];
 
 /// At an accepted step, the step is also cut when the chosen factor falls below
 /// this (diffsol's `MIN_THRESHOLD`): a step that barely passed, or needed many

@@ -72,11 +72,10 @@ fn check_digits<const N: usize, P: OdeProblem<Const<N>>>(
 }
 
 // Floors: the digits diffsol 0.19's BDF reaches at rtol = 1e-6 (integrators.md,
-// published to one decimal), except Van der Pol mu = 1000, which reaches 4.95
-// against diffsol's 5.0: its floor is what it reaches less 0.05, so that a
-// regression fails. At one tolerance the end-point digits of a BDF move by
-// +-0.5 with any change of the step sequence; over tolerance scales 0.5 .. 2
-// (seven points, rtol and atol scaled together) the mean on vdpolm is 5.17.
+// published to one decimal). At one tolerance the end-point digits of a BDF
+// move by +-0.5 with any change of the step sequence; over tolerance scales
+// 0.5 .. 2 (seven points, rtol and atol scaled together) the mean on vdpolm is
+// 5.42, the minimum 4.99 (this code reaches 5.52 at rtol = 1e-6).
 #[test]
 fn robertson_to_1e11() {
     check_digits(testset::rober(), 6.6);
@@ -84,15 +83,15 @@ fn robertson_to_1e11() {
 
 #[test]
 fn robertson_to_1e5() {
-    // No diffsol number for this span; the floor is what this code reaches (5.39)
-    // less 0.1 (the span ends in the middle of the y1 -> y3 transfer).
+    // Not in integrators.md; diffsol 0.19 reaches 5.3 in the side-by-side run
+    // (BENCHMARKS.md), this code 7.0 (the span ends in the middle of the
+    // y1 -> y3 transfer).
     check_digits(testset::rober1e5(), 5.3);
 }
 
 #[test]
 fn van_der_pol_mu_1000() {
-    // 4.95 against diffsol's 5.0: see the note on the floors.
-    check_digits(testset::vdpolm(), 4.9);
+    check_digits(testset::vdpolm(), 5.0);
 }
 
 #[test]
@@ -117,8 +116,8 @@ fn e5() {
     // tolerance-controlled code resolves it relative to itself and the plain scd
     // is meaningless. We score it by mescd (mixing scale atol/rtol = 1.7e-18, as
     // for Robertson) and ask for 4 digits: y2, y3 sit 50x above atol, so their
-    // errors are rtol-controlled; this code reaches 9.3 (6.7 with the earlier
-    // defaults), and we ask for 5
+    // errors are rtol-controlled; this code reaches 7.1 (9.3 with CVODE's error
+    // biases, 6.7 with earlier defaults), and we ask for 5
     // (one digit short of rtol, as a global error over ~1200 steps may be).
     check_digits(testset::e5(), 5.0);
 }
