@@ -18,7 +18,7 @@
 //!   which take about 12-26 % longer steps than the BDFs at orders 1-4 for the
 //!   same *local* accuracy, at a small loss of stability angle (Shampine &
 //!   Reichelt, Table 1); CVODE has no NDFs. Measured here with the other defaults
-//!   below, the NDFs take 2-10 % fewer f evaluations at rtol = 1e-6 on six
+//!   below (but CVODE's error biases 6/6/10, before [`ERROR_BIAS`]), the NDFs take 2-10 % fewer f evaluations at rtol = 1e-6 on six
 //!   problems (5 % more on Van der Pol mu = 1000), but the
 //!   mean end-point digits over rtol = 1e-6 x 0.5 .. 2 on the test set are
 //!   5.97 against the BDFs' 6.13, and at nine loose tolerances rtol = 1e-3 x
@@ -100,7 +100,11 @@ pub const NEWTON_MAX_ITER: usize = 4;
 /// step failed its error test; with 0.03 and the present one, Robertson blew
 /// up (y1 driven negative) at three of nine tolerances rtol = 1e-3 x 0.1 .. 3.
 /// 0.02 and 0.01 pass those nine on Robertson; over rtol = 1e-6 x 0.5 .. 2
-/// the mean end-point digits on the test set are 6.13 with 0.02, 5.95 with 0.01.
+/// the mean end-point digits on the test set are 6.13 with 0.02, 5.95 with 0.01
+/// (all with error biases 6/6/10). Such blow-ups come and go with the step
+/// sequence: with the present [`ERROR_BIAS`], Robertson returns nonsense at one
+/// of those nine (3e-3), and over 31 tolerances 1e-4 .. 1e-2 at 5 (7 with
+/// biases 6/6/10); [`BdfConfig::non_negative`] prevents them.
 pub const NEWTON_TOL_COEF: f64 = 0.02;
 
 /// The carried-over contraction-rate estimate decays by this factor per
