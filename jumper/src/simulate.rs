@@ -725,6 +725,69 @@ pub fn simulate_jumper(jumper: &Jumper, options: &SimOptions) -> Result<SimResul
     }
 }
 
+/// The samples at `times` (sorted, inside `[t0, t1]`) of the motion that
+/// starts from the state `y0` at `t0`, and the state at `t1`: one piece of a
+/// simulation, with the integrator and tolerances of `options` (Radau, BDF
+/// or Dormand-Prince as in [`simulate_jumper`]) and no events. The
+/// multiple-shooting optimizer ([`crate::optimize::shooting`]) integrates
+/// the jump in such pieces. `None` when the integration fails.
+pub fn simulate_span(
+    jumper: &Jumper,
+    (t0, y0): (f64, State),
+    t1: f64,
+    times: &[f64],
+    options: &SimOptions,
+) -> Option<(Vec<Sample>, State)> {
+    let integrator_options = Options {
+        rtol: options.rtol,
+        atol: absolute_tolerance(options.atol, jumper.passive.ground.is_some()),
+        h0: None,
+        h_max: None,
+        max_steps: options.max_steps,
+    };
+    let mut ode = JumperOde::new(jumper);
+    let mut all = times.to_vec();
+    if all.last() != Some(&t1) {
+        all.push(t1);
+    }
+    let expected = all.len();
+    let output = Output::Times(all);
+    let mut events: [Event<Const<NY>>; 0] = [];
+    let solution = match options.integrator {
+        Integrator::Radau => {
+            let config = RadauConfig {
+                jacobian_reuse_theta: RADAU_JACOBIAN_REUSE_THETA,
+                m1: NQ,
+                ..RadauConfig::default()
+            };
+            let stepper =
+                Radau5::with_config(&mut ode, t0, y0, t1, &integrator_options, config).ok()?;
+            integrators::solve(stepper, &mut ode, output, &mut events).ok()?
+        }
+        other => solve_ivp(
+            other.method(),
+            &mut ode,
+            t0,
+            y0,
+            t1,
+            &integrator_options,
+            output,
+            &mut events,
+        )
+        .ok()?,
+    };
+    let end = *solution.y.last()?;
+    if solution.y.len() != expected || !end.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    let samples = times
+        .iter()
+        .zip(&solution.y)
+        .map(|(&t, y)| Sample::at(jumper, t, y))
+        .collect();
+    Some((samples, end))
+}
+
 /// Samples and summary of a (possibly partial) solution.
 fn result_of(
     jumper: &Jumper,
