@@ -25,7 +25,9 @@ pub const GROUP_FINAL_NORMAL: usize = 4;
 pub const GROUP_FINAL_TANGENTIAL: usize = 5;
 /// Nodes held at given values (the task-9 homotopy, [`super::Optimizer`]).
 pub const GROUP_LOCKED: usize = 6;
-pub const GROUPS: usize = 7;
+/// Continuity of a multiple-shooting jump at its piece boundaries ([`super::shooting`]).
+pub const GROUP_DEFECT: usize = 7;
+pub const GROUPS: usize = 8;
 
 /// Share of each tolerance the rows aim at.
 pub const MARGIN: f64 = 0.5;
@@ -128,6 +130,12 @@ impl<'a> Rows<'a> {
         self.push(GROUP_FINAL_NORMAL, (-fnormal - tol) / FORCE_SCALE);
         self.push(GROUP_FINAL_TANGENTIAL, (ft - tol) / FORCE_SCALE);
         self.push(GROUP_FINAL_TANGENTIAL, (-ft - tol) / FORCE_SCALE);
+    }
+
+    /// `|defect| <= tolerance` (scaled units) of a multiple-shooting state.
+    pub fn defect(&mut self, defect: f64, tolerance: f64) {
+        self.push(GROUP_DEFECT, defect - tolerance);
+        self.push(GROUP_DEFECT, -defect - tolerance);
     }
 
     /// `|x - target| <= tolerance` (scaled units of `x`).

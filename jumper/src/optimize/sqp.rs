@@ -225,7 +225,7 @@ fn solve_qp(
     for &i in &rows {
         in_qp[i] = true;
     }
-    for _ in 0..8 {
+    for _ in 0..GENERATION_ROUNDS {
         let step = solve_qp_rows(x, c, g, jac, b, radius, nu, options, &rows)?;
         let lin = jac * &step.d;
         let mut worst: std::collections::HashMap<usize, usize> = std::collections::HashMap::new();
@@ -253,6 +253,15 @@ fn solve_qp(
     }
     solve_qp_rows(x, c, g, jac, b, radius, nu, options, &rows)
 }
+
+/// Rounds of constraint generation per iteration (a QP solve each, and one
+/// more with the rows the last round added). Each solve starts from scratch
+/// (40-60 ms with the 112 variables of a multiple-shooting jump); two
+/// rounds add nearly every row the first solve left out that the step
+/// violates, and the merit test on every row guards the rest. On the
+/// default jump two rounds reached the same height as eight in the same
+/// time (0.276 vs 0.272 m, with 82 vs 43 iterations of the shooting stage).
+const GENERATION_ROUNDS: usize = 2;
 
 /// The trust region's half-widths per variable: `radius` divided by how
 /// much more than the median variable each one moves the constraints
@@ -438,11 +447,40 @@ pub fn minimize<F>(
     f: &F,
     x0: DVector<f64>,
     options: &SqpOptions,
+    stop: impl FnMut(usize) -> bool,
+    progress: impl FnMut(&Iteration),
+) -> SqpResult
+where
+    F: Fn(&DVector<f64>) -> Option<Response> + Sync,
+{
+    let forward = Derivatives {
+        evaluate: |x: &DVector<f64>, r: &Response| jacobian(f, x, r, options),
+        cost: x0.len(),
+    };
+    minimize_with(f, &forward, x0, options, stop, progress)
+}
+
+/// How [`minimize_with`] gets the gradient and the Jacobian at a point
+/// (`evaluate(x, response at x)`), and what that costs in evaluations of
+/// `f` (for the budget).
+pub struct Derivatives<J> {
+    pub evaluate: J,
+    pub cost: usize,
+}
+
+/// [`minimize`] with the caller's derivatives (e.g. finite differences
+/// that know which rows a variable can move).
+pub fn minimize_with<F, J>(
+    f: &F,
+    derivatives_at: &Derivatives<J>,
+    x0: DVector<f64>,
+    options: &SqpOptions,
     mut stop: impl FnMut(usize) -> bool,
     mut progress: impl FnMut(&Iteration),
 ) -> SqpResult
 where
     F: Fn(&DVector<f64>) -> Option<Response> + Sync,
+    J: Fn(&DVector<f64>, &Response) -> Option<(DVector<f64>, DMatrix<f64>)>,
 {
     let n = x0.len();
     let mut x = x0.zip_zip_map(&options.lower, &options.upper, |v, lo, hi| v.clamp(lo, hi));
@@ -469,8 +507,8 @@ where
             break SqpStop::TrustRegion;
         }
         if derivatives.is_none() {
-            evaluations += n;
-            derivatives = jacobian(f, &x, &r, options);
+            evaluations += derivatives_at.cost;
+            derivatives = (derivatives_at.evaluate)(&x, &r);
             if derivatives.is_none() {
                 break SqpStop::EvaluationFailed;
             }
@@ -541,8 +579,8 @@ where
                         radius = 0.5 * step_norm;
                     }
                     let old = derivatives.take();
-                    evaluations += n;
-                    let new = jacobian(f, &trial_x, &t, options);
+                    evaluations += derivatives_at.cost;
+                    let new = (derivatives_at.evaluate)(&trial_x, &t);
                     if let (Some((g0, j0)), Some((g1, j1))) = (&old, &new) {
                         let lambda = &step.multipliers;
                         let y = (g1 + j1.transpose() * lambda) - (g0 + j0.transpose() * lambda);
