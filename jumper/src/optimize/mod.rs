@@ -61,6 +61,7 @@ pub mod envelope;
 pub mod guess;
 pub mod nlp;
 pub mod problem;
+pub mod shooting;
 pub mod sqp;
 
 use std::fmt;
@@ -142,6 +143,10 @@ pub struct OptimizeSettings {
     /// Whether the SQP starts from constructive guesses (default true);
     /// false: one start, from the input's nodes (a local refinement).
     pub guess: bool,
+    /// Pieces of the multiple-shooting stage of the SQP method (default 10:
+    /// 50 ms each over 0.5 s; 0: off, the guess is fitted by single
+    /// shooting instead). Not with a free pose or duration.
+    pub shooting_pieces: usize,
 }
 
 /// The optimization method.
@@ -184,6 +189,7 @@ impl Default for OptimizeSettings {
             method: Method::Sqp,
             fd_step: 1e-6,
             guess: true,
+            shooting_pieces: shooting::PIECES,
         }
     }
 }
@@ -266,6 +272,9 @@ impl OptimizeSettings {
         }
         if self.starts == 0 || self.starts > 100 {
             return bad("starts", "must be between 1 and 100");
+        }
+        if self.shooting_pieces > 100 {
+            return bad("shooting_pieces", "must be 0 (off) or 1-100");
         }
         if self.population == 1 || self.population > 10_000 {
             return bad("population", "must be 0 (automatic) or 2-10000");
@@ -928,6 +937,77 @@ const PATH_ITERATIONS: usize = 150;
 const EXTRA_STARTS: usize = 6;
 /// Levenberg-Marquardt iterations of the tracking fit of a guess.
 const TRACK_ITERATIONS: usize = 30;
+/// Share of a start's time the multiple-shooting stage may take (the rest
+/// is single shooting from its result).
+const SHOOTING_SHARE: f64 = 0.7;
+/// Weight of a shooting start in the split of the budget (the others 1).
+/// On the default jump the shooting stage was still climbing after 15 s
+/// (0.273 m) and converged after about 40 s (0.2927 m).
+const SHOOTING_WEIGHT: f64 = 2.0;
+
+impl Optimizer {
+    /// The multiple-shooting stage of a start: the SQP on the free nodes
+    /// and the states at the piece boundaries ([`shooting`]), from the
+    /// path's torques `guessed` and the path's states. `accepted(settings,
+    /// evaluations, radius, penalty)` is told every accepted iteration.
+    /// Returns the final point and the evaluations used.
+    fn shoot(
+        &self,
+        ms: &shooting::Shooting,
+        path: &guess::Path,
+        guessed: &Settings,
+        stop: &mut dyn FnMut(usize) -> bool,
+        accepted: &mut dyn FnMut(Settings, usize, f64, f64),
+    ) -> (DVector<f64>, usize) {
+        let p = &self.problem;
+        let c = &p.config;
+        let nodes = p.encode(guessed);
+        let model = crate::eom::Model::default();
+        let tf = p.base.controls.duration;
+        let Some(quintics) = guess::Quintics::new(&model, path, p.base.pose.q0(), tf) else {
+            return (ms.encode(&nodes, &[]), 0);
+        };
+        let bounds = ms.boundaries();
+        let states: Vec<crate::simulate::State> = bounds[1..bounds.len() - 1]
+            .iter()
+            .map(|&t| {
+                let s = quintics.state(t);
+                crate::simulate::State::from_fn(|i, _| if i < 4 { s.q[i] } else { s.u[i - 4] })
+            })
+            .collect();
+        let x0 = ms.encode(&nodes, &states);
+        let Some((row_group, row_key)) = ms.groups(&x0) else {
+            return (x0, 1);
+        };
+        let (lower, upper) = ms.bounds();
+        let options = sqp::SqpOptions {
+            lower,
+            upper: upper.clone(),
+            row_group,
+            row_key,
+            groups: nlp::GROUPS,
+            fd_step: c.fd_step,
+            radius: 0.05,
+            max_radius: 0.5,
+            min_radius: 1e-8,
+            penalty: 10.0,
+            max_penalty: 1e5,
+            step_tolerance: 1e-7,
+            feasibility_tolerance: 1e-9,
+        };
+        let f = |x: &DVector<f64>| ms.evaluate(x);
+        let derivatives = sqp::Derivatives {
+            evaluate: |x: &DVector<f64>, r: &sqp::Response| ms.derivatives(x, r, c.fd_step, &upper),
+            cost: ms.derivative_cost(),
+        };
+        let r = sqp::minimize_with(&f, &derivatives, x0, &options, stop, |it| {
+            if it.accepted {
+                accepted(ms.settings(it.x), it.evaluations, it.radius, it.penalty);
+            }
+        });
+        (r.x, r.evaluations + 1)
+    }
+}
 
 impl Optimizer {
     /// The SQP method: for each start, a constructive inverse-dynamics
@@ -981,6 +1061,11 @@ impl Optimizer {
         }
         let mut overall = StopReason::Converged;
         let mut best_phase_converged = false;
+        // With multiple shooting on (and possible: no free pose or
+        // duration), the even starts shoot.
+        let shoots = c.guess
+            && c.shooting_pieces > 0
+            && shooting::Shooting::new(p, c.shooting_pieces).is_some();
         let starts = if c.guess { c.starts } else { 1 };
         // Starts beyond `starts` while at least a quarter of the budget is left.
         let most = if c.guess { starts.max(EXTRA_STARTS) } else { 1 };
@@ -996,10 +1081,20 @@ impl Optimizer {
             if k >= starts && left < 0.25 * clock.seconds {
                 break;
             }
-            let deadline = t0 + left / starts.saturating_sub(k).max(1) as f64;
+            // A start's share of what is left: a shooting start counts
+            // twice (it needs the time; see SHOOTING_WEIGHT).
+            let weight = |j: usize| {
+                if shoots && j.is_multiple_of(2) {
+                    SHOOTING_WEIGHT
+                } else {
+                    1.0
+                }
+            };
+            let planned: f64 = (k..starts.max(k + 1)).map(weight).sum();
+            let deadline = t0 + left * weight(k) / planned;
             let eval_deadline = if clock.evaluations > 0 {
                 let rest = clock.evaluations.saturating_sub(e0);
-                Some(e0 + rest.div_ceil(starts.saturating_sub(k).max(1)))
+                Some(e0 + (rest as f64 * weight(k) / planned).ceil() as usize)
             } else {
                 None
             };
@@ -1008,11 +1103,21 @@ impl Optimizer {
                     || clock.elapsed() >= deadline.min(clock.seconds)
                     || eval_deadline.is_some_and(|e| evals >= e)
             };
+            // With multiple shooting on, the starts alternate: even starts
+            // shoot from path k / 2, odd ones fit path k / 2 by single
+            // shooting (the previous method, which copes better with the
+            // stiff ground torque); the best of all wins.
+            let shooting = if shoots && k.is_multiple_of(2) {
+                shooting::Shooting::new(p, c.shooting_pieces)
+            } else {
+                None
+            };
+            let path_index = if shoots { k / 2 } else { k };
             // The guess.
             let (path, _) = if c.guess {
                 guess::optimize_path(
                     p,
-                    &guess::start_path(k, p.base.controls.duration),
+                    &guess::start_path(path_index, p.base.controls.duration),
                     PATH_ITERATIONS,
                     || out_of_budget(evaluations),
                 )
@@ -1029,7 +1134,42 @@ impl Optimizer {
                 .filter(|j| !c.free_curves.iter().any(|n| n == CURVES[*j]))
                 .collect();
             let mut start_settings = if c.guess { guessed } else { p.base.clone() };
-            if locked.is_empty() && c.guess {
+            if let Some(ms) = &shooting {
+                // Multiple shooting from the path's states and torques,
+                // then single shooting (below) from its nodes.
+                let e_start = evaluations;
+                let ms_deadline = t0 + SHOOTING_SHARE * (deadline - t0);
+                let (x, used) = self.shoot(
+                    ms,
+                    &path,
+                    &start_settings,
+                    &mut |e| out_of_budget(e_start + e) || clock.elapsed() >= ms_deadline,
+                    &mut |settings, evals, radius, penalty| {
+                        generation += 1;
+                        let a = consider(
+                            &Candidate {
+                                settings,
+                                phase,
+                                generation,
+                                evaluations: e_start + evals,
+                                radius,
+                                penalty,
+                            },
+                            c,
+                            &clock,
+                            &mut best,
+                            &mut progress,
+                        );
+                        if a.feasible()
+                            && (phase_best_height.is_nan() || a.height > phase_best_height)
+                        {
+                            phase_best_height = a.height;
+                        }
+                    },
+                );
+                evaluations += used;
+                start_settings = ms.settings(&x);
+            } else if locked.is_empty() && c.guess {
                 // Fit the nodes so that the simulated motion follows the path.
                 let e_start = evaluations;
                 let (x, _residual, used) = guess::track(
@@ -1043,7 +1183,7 @@ impl Optimizer {
                 evaluations += used;
                 start_settings = p.decode(&x);
             }
-            if !locked.is_empty() && c.guess {
+            if !locked.is_empty() && c.guess && shooting.is_none() {
                 // Homotopy: every curve free, the locked nodes held by constraints.
                 let full_config = OptimizeSettings {
                     free_curves: CURVES.iter().map(|s| s.to_string()).collect(),
