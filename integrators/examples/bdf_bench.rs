@@ -6,7 +6,10 @@
 //! next to diffsol 0.19 BDF's numbers measured on this machine
 //! (`shared/reference/integrators.md`).
 //!
-//! Measured here (2 shared cores, other builds running, load ~10), rtol = 1e-6,
+//! Measured here in session 2, with the error biases of then (CVODE's 6/6/10;
+//! since session 3 they are 10/10/16.7: steps, f and digits per problem are
+//! in BENCHMARKS.md, e.g. vdpolm 1431 steps, 2255 f, scd 5.52), 2 shared
+//! cores, other builds running, load ~10, rtol = 1e-6,
 //! analytic Jacobians, `Const<N>` states, median of three interleaved runs;
 //! diffsol's row from integrators.md (measured on a quieter machine):
 //!
