@@ -21,8 +21,11 @@
 //! guess by inverse dynamics ([`guess`]: a smooth joint path from the squat
 //! to a take-off whose final accelerations put the mass centre in free
 //! fall, so `F(tf) = 0` by construction; its torques at the node times),
-//! a Levenberg-Marquardt fit of the nodes so that the open-loop simulation
-//! follows the path ([`guess::track`]), then a trust-region SQP
+//! then either a multiple-shooting stage from the path's states
+//! ([`shooting`]: the jump in 50 ms pieces, continuity as constraints, so
+//! the unstable squat does not spoil the linear models; even starts) or a
+//! Levenberg-Marquardt fit of the nodes so that the open-loop simulation
+//! follows the path ([`guess::track`]; odd starts), then a trust-region SQP
 //! ([`sqp`], S-l-infinity-QP with Clarabel, forward-difference
 //! Jacobians of every constraint sample in parallel, damped BFGS) on the
 //! free numbers; it says why it stopped (`converged`, `trust_region`,
