@@ -628,6 +628,27 @@ fn absolute_tolerance(atol: f64, ground: bool) -> Atol {
     Atol::Vector(per_state)
 }
 
+/// The integrator's options for `jumper` under `options`.
+fn integrator_options(jumper: &Jumper, options: &SimOptions) -> Options {
+    Options {
+        rtol: options.rtol,
+        atol: absolute_tolerance(options.atol, jumper.passive.ground.is_some()),
+        h0: None,
+        h_max: None,
+        max_steps: options.max_steps,
+    }
+}
+
+/// Radau's configuration for the jumper: Jacobian reuse for its
+/// finite-differenced Jacobian, and the second-order structure (`q' = u`).
+fn radau_config() -> RadauConfig {
+    RadauConfig {
+        jacobian_reuse_theta: RADAU_JACOBIAN_REUSE_THETA,
+        m1: NQ,
+        ..RadauConfig::default()
+    }
+}
+
 /// The output times: 0, step, 2 step, ... and always the final time.
 pub fn output_times(duration: f64, step: f64) -> Vec<f64> {
     // Count whole steps with a little slack so 0.5 / 0.001 gives 500, not 499.
@@ -667,22 +688,12 @@ pub fn simulate_jumper(jumper: &Jumper, options: &SimOptions) -> Result<SimResul
             false,
         ));
     }
-    let integrator_options = Options {
-        rtol: options.rtol,
-        atol: absolute_tolerance(options.atol, jumper.passive.ground.is_some()),
-        h0: None,
-        h_max: None,
-        max_steps: options.max_steps,
-    };
+    let integrator_options = integrator_options(jumper, options);
     let mut ode = JumperOde::new(jumper);
     let output = Output::Times(output_times(duration, options.output_step));
     let outcome = match options.integrator {
         Integrator::Radau => {
-            let config = RadauConfig {
-                jacobian_reuse_theta: RADAU_JACOBIAN_REUSE_THETA,
-                m1: NQ,
-                ..RadauConfig::default()
-            };
+            let config = radau_config();
             match Radau5::with_config(&mut ode, 0.0, y0, duration, &integrator_options, config) {
                 Ok(stepper) => integrators::solve(stepper, &mut ode, output, &mut events),
                 Err(kind) => {
@@ -738,13 +749,7 @@ pub fn simulate_span(
     times: &[f64],
     options: &SimOptions,
 ) -> Option<(Vec<Sample>, State)> {
-    let integrator_options = Options {
-        rtol: options.rtol,
-        atol: absolute_tolerance(options.atol, jumper.passive.ground.is_some()),
-        h0: None,
-        h_max: None,
-        max_steps: options.max_steps,
-    };
+    let integrator_options = integrator_options(jumper, options);
     let mut ode = JumperOde::new(jumper);
     let mut all = times.to_vec();
     if all.last() != Some(&t1) {
@@ -755,11 +760,7 @@ pub fn simulate_span(
     let mut events: [Event<Const<NY>>; 0] = [];
     let solution = match options.integrator {
         Integrator::Radau => {
-            let config = RadauConfig {
-                jacobian_reuse_theta: RADAU_JACOBIAN_REUSE_THETA,
-                m1: NQ,
-                ..RadauConfig::default()
-            };
+            let config = radau_config();
             let stepper =
                 Radau5::with_config(&mut ode, t0, y0, t1, &integrator_options, config).ok()?;
             integrators::solve(stepper, &mut ode, output, &mut events).ok()?

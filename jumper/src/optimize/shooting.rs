@@ -30,7 +30,7 @@ use rayon::prelude::*;
 
 use super::nlp::{self, HEIGHT_SCALE, Rows};
 use super::problem::{Problem, Variable, sim_options};
-use super::sqp::Response;
+use super::sqp::{self, Response};
 use crate::settings::Settings;
 use crate::simulate::{self, Jumper, NY, Sample, State};
 use crate::summary::{self, LimitCheck};
@@ -304,16 +304,7 @@ impl<'a> Shooting<'a> {
                 Some(((rp.objective - r.objective) / step, dc))
             })
             .collect();
-        let mut g = DVector::zeros(n);
-        let mut jac = DMatrix::zeros(m, n);
-        for (j, col) in columns.into_iter().enumerate() {
-            let (gj, dc) = col?;
-            g[j] = gj;
-            for (i, v) in dc.into_iter().enumerate() {
-                jac[(i, j)] = v;
-            }
-        }
-        Some((g, jac))
+        sqp::gradient_and_jacobian(columns, m)
     }
 
     /// The largest defect of `x`, in the defect rows' units (0 for a

@@ -166,6 +166,16 @@ where
             }
         })
         .collect();
+    gradient_and_jacobian(columns, m)
+}
+
+/// The gradient and the `m`-row Jacobian from per-variable columns
+/// `(d objective, d constraints)`; `None` if any column is missing.
+pub fn gradient_and_jacobian(
+    columns: Vec<Option<(f64, Vec<f64>)>>,
+    m: usize,
+) -> Option<(DVector<f64>, DMatrix<f64>)> {
+    let n = columns.len();
     let mut g = DVector::zeros(n);
     let mut jac = DMatrix::zeros(m, n);
     for (j, col) in columns.into_iter().enumerate() {
