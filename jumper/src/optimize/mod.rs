@@ -26,7 +26,7 @@
 //! the unstable squat does not spoil the linear models; even starts) or a
 //! Levenberg-Marquardt fit of the nodes so that the open-loop simulation
 //! follows the path ([`guess::track`]; odd starts), then a trust-region SQP
-//! ([`sqp`], S-l-infinity-QP with Clarabel, forward-difference
+//! ([`sqp`], S-l-infinity-QP by a dense interior-point method, [`qp`], forward-difference
 //! Jacobians of every constraint sample in parallel, damped BFGS) on the
 //! free numbers; it says why it stopped (`converged`, `trust_region`,
 //! a budget). The squat is an unstable equilibrium: blind sampling of the
@@ -64,6 +64,7 @@ pub mod envelope;
 pub mod guess;
 pub mod nlp;
 pub mod problem;
+pub mod qp;
 pub mod shooting;
 pub mod sqp;
 

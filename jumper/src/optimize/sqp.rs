@@ -20,7 +20,8 @@
 //! damped-BFGS approximation of the Lagrangian's Hessian (Powell 1978),
 //! with the QP's multipliers. The gradient `g` and the Jacobian `J` are
 //! forward differences, the `n` evaluations in parallel (rayon). The QP is
-//! solved by Clarabel (interior point; Goulart & Chen 2024), with only the
+//! solved by the dense interior-point method of [`super::qp`] (Clarabel,
+//! Goulart & Chen 2024, when that does not converge), with only the
 //! rows that can become active inside the trust region.
 //!
 //! Stops (and says why): the QP step is below `step_tolerance` at a
@@ -302,9 +303,103 @@ fn variable_radii(jac: &DMatrix<f64>, radius: f64) -> Vec<f64> {
         .collect()
 }
 
-/// The QP with the constraint rows `rows` only.
+/// The QP with the constraint rows `rows` only: by the dense
+/// interior-point method of [`super::qp`], or by Clarabel if that fails.
 #[allow(clippy::too_many_arguments)]
 fn solve_qp_rows(
+    x: &DVector<f64>,
+    c: &[f64],
+    g: &DVector<f64>,
+    jac: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    radius: f64,
+    nu: f64,
+    options: &SqpOptions,
+    rows: &[usize],
+) -> Option<QpStep> {
+    solve_qp_dense(x, c, g, jac, b, radius, nu, options, rows)
+        .or_else(|| solve_qp_clarabel(x, c, g, jac, b, radius, nu, options, rows))
+}
+
+/// The QP by [`super::qp`]: variables `(d, slacks)`, the rows `J_i d -
+/// s_k(i) <= -c_i`, the trust region and the bounds as bounds.
+#[allow(clippy::too_many_arguments)]
+fn solve_qp_dense(
+    x: &DVector<f64>,
+    c: &[f64],
+    g: &DVector<f64>,
+    jac: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    radius: f64,
+    nu: f64,
+    options: &SqpOptions,
+    rows: &[usize],
+) -> Option<QpStep> {
+    let n = x.len();
+    let ng = options.groups;
+    let nv = n + ng;
+    let p = DMatrix::from_fn(nv, nv, |i, j| {
+        if i < n && j < n {
+            0.5 * (b[(i, j)] + b[(j, i)])
+        } else {
+            0.0
+        }
+    });
+    let q = DVector::from_fn(nv, |i, _| if i < n { g[i] } else { nu });
+    let mut a = DMatrix::zeros(rows.len(), nv);
+    let mut h = DVector::zeros(rows.len());
+    for (r, &i) in rows.iter().enumerate() {
+        for j in 0..n {
+            a[(r, j)] = jac[(i, j)];
+        }
+        a[(r, n + options.row_group[i])] = -1.0;
+        h[r] = -c[i];
+    }
+    let radii = variable_radii(jac, radius);
+    // A variable pinned at a bound gets a sliver of room: an interior
+    // point needs lower < upper.
+    let sliver = 1e-14 * (1.0 + radius);
+    let lower = DVector::from_fn(nv, |j, _| {
+        if j < n {
+            -radii[j].min(x[j] - options.lower[j]).max(sliver)
+        } else {
+            0.0
+        }
+    });
+    let upper = DVector::from_fn(nv, |j, _| {
+        if j < n {
+            radii[j].min(options.upper[j] - x[j]).max(sliver)
+        } else {
+            f64::INFINITY
+        }
+    });
+    let sol = super::qp::solve(&super::qp::Qp {
+        p: &p,
+        q: &q,
+        g: &a,
+        h: &h,
+        lower: &lower,
+        upper: &upper,
+    })?;
+    let d = sol.z.rows(0, n).into_owned();
+    if !d.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    let mut multipliers = DVector::zeros(c.len());
+    for (k, &i) in rows.iter().enumerate() {
+        multipliers[i] = sol.multipliers[k].max(0.0);
+    }
+    let slacks = sol.z.rows(n, ng).iter().map(|v| v.max(0.0)).collect();
+    Some(QpStep {
+        d,
+        slacks,
+        multipliers,
+    })
+}
+
+/// The QP by Clarabel (sparse interior point).
+#[allow(clippy::too_many_arguments)]
+fn solve_qp_clarabel(
     x: &DVector<f64>,
     c: &[f64],
     g: &DVector<f64>,
