@@ -1067,9 +1067,12 @@ impl Optimizer {
         let mut best_phase_converged = false;
         // With multiple shooting on (and possible: no free pose or
         // duration), the even starts shoot.
-        let shoots = c.guess
-            && c.shooting_pieces > 0
-            && shooting::Shooting::new(p, c.shooting_pieces).is_some();
+        let shooting_form = if c.guess && c.shooting_pieces > 0 {
+            shooting::Shooting::new(p, c.shooting_pieces)
+        } else {
+            None
+        };
+        let shoots = shooting_form.is_some();
         let starts = if c.guess { c.starts } else { 1 };
         // Starts beyond `starts` while at least a quarter of the budget is left.
         let most = if c.guess { starts.max(EXTRA_STARTS) } else { 1 };
@@ -1111,11 +1114,7 @@ impl Optimizer {
             // shoot from path k / 2, odd ones fit path k / 2 by single
             // shooting (the previous method, which copes better with the
             // stiff ground torque); the best of all wins.
-            let shooting = if shoots && k.is_multiple_of(2) {
-                shooting::Shooting::new(p, c.shooting_pieces)
-            } else {
-                None
-            };
+            let shooting = shooting_form.as_ref().filter(|_| k.is_multiple_of(2));
             let path_index = if shoots { k / 2 } else { k };
             // The guess.
             let (path, _) = if c.guess {
@@ -1138,7 +1137,7 @@ impl Optimizer {
                 .filter(|j| !c.free_curves.iter().any(|n| n == CURVES[*j]))
                 .collect();
             let mut start_settings = if c.guess { guessed } else { p.base.clone() };
-            if let Some(ms) = &shooting {
+            if let Some(ms) = shooting {
                 // Multiple shooting from the path's states and torques,
                 // then single shooting (below) from its nodes.
                 let e_start = evaluations;

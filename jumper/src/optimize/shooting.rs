@@ -8,14 +8,14 @@
 //! K`. The state `s_k` at the start of every piece after the first is a
 //! variable too, each piece is integrated from its own `s_k`, and
 //! continuity `y(t_{k+1}; s_k) = s_{k+1}` is a constraint (the "defects",
-//! [`nlp::GROUP_DEFECT`]). Each piece is short, so the instability stays
+//! [`super::nlp::GROUP_DEFECT`]). Each piece is short, so the instability stays
 //! small, and the starting states can be taken straight from a prescribed
 //! motion (the inverse-dynamics path of [`super::guess`]) without first
 //! finding torques that follow it.
 //!
 //! The variables are the problem's free nodes (scaled as in
 //! [`Problem`]) followed by `s_1 .. s_{K-1}` (angles in rad, speeds in
-//! units of [`SPEED_SCALE`]). The rows are those of [`nlp::simulated`] on
+//! units of [`SPEED_SCALE`]). The rows are those of [`super::nlp::simulated`] on
 //! the same 1 ms samples (each piece gives the samples in its span) plus
 //! the defects. A continuous solution (defects zero) is a single-shooting
 //! jump; the optimizer finishes with single shooting so that the saved
@@ -28,7 +28,7 @@
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 
-use super::nlp::{self, HEIGHT_SCALE, Rows};
+use super::nlp::{HEIGHT_SCALE, Rows};
 use super::problem::{Problem, Variable, sim_options};
 use super::sqp::{self, Response};
 use crate::settings::Settings;
@@ -305,15 +305,5 @@ impl<'a> Shooting<'a> {
             })
             .collect();
         sqp::gradient_and_jacobian(columns, m)
-    }
-
-    /// The largest defect of `x`, in the defect rows' units (0 for a
-    /// continuous jump).
-    pub fn largest_defect(&self, r: &Response, groups: &[usize]) -> f64 {
-        r.constraints
-            .iter()
-            .zip(groups)
-            .filter(|(_, g)| **g == nlp::GROUP_DEFECT)
-            .fold(0.0_f64, |m, (c, _)| m.max(c + DEFECT_TOLERANCE))
     }
 }

@@ -229,6 +229,18 @@ fn solve_qp(
         })
         .collect();
     rows.sort_unstable();
+    let (down, up) = step_bounds(x, jac, radius, options);
+    let sp = Subproblem {
+        x,
+        c,
+        g,
+        jac,
+        b,
+        nu,
+        options,
+        down,
+        up,
+    };
     // Constraint generation: a row left out (not the largest of its key at
     // x) may be the largest after the step; add the rows the step
     // violates beyond their group's slack and solve again.
@@ -237,7 +249,7 @@ fn solve_qp(
         in_qp[i] = true;
     }
     for _ in 0..GENERATION_ROUNDS {
-        let step = solve_qp_rows(x, c, g, jac, b, radius, nu, options, &rows)?;
+        let step = solve_qp_rows(&sp, &rows)?;
         let lin = jac * &step.d;
         let mut worst: std::collections::HashMap<usize, usize> = std::collections::HashMap::new();
         for (i, &k) in options.row_key.iter().enumerate() {
@@ -262,16 +274,48 @@ fn solve_qp(
             return Some(step);
         }
     }
-    solve_qp_rows(x, c, g, jac, b, radius, nu, options, &rows)
+    solve_qp_rows(&sp, &rows)
+}
+
+/// One QP subproblem at `x` (see the module documentation): the
+/// linearization, the penalty weight and the step's box `-down <= d <= up`.
+struct Subproblem<'a> {
+    x: &'a DVector<f64>,
+    c: &'a [f64],
+    g: &'a DVector<f64>,
+    jac: &'a DMatrix<f64>,
+    b: &'a DMatrix<f64>,
+    nu: f64,
+    options: &'a SqpOptions,
+    down: Vec<f64>,
+    up: Vec<f64>,
+}
+
+/// The step's box: the per-variable trust region ([`variable_radii`]) cut
+/// by the bounds, as distances below and above `x`.
+fn step_bounds(
+    x: &DVector<f64>,
+    jac: &DMatrix<f64>,
+    radius: f64,
+    options: &SqpOptions,
+) -> (Vec<f64>, Vec<f64>) {
+    let radii = variable_radii(jac, radius);
+    let down = (0..x.len())
+        .map(|j| radii[j].min(x[j] - options.lower[j]).max(0.0))
+        .collect();
+    let up = (0..x.len())
+        .map(|j| radii[j].min(options.upper[j] - x[j]).max(0.0))
+        .collect();
+    (down, up)
 }
 
 /// Rounds of constraint generation per iteration (a QP solve each, and one
 /// more with the rows the last round added). Each solve starts from scratch
-/// (40-60 ms with the 112 variables of a multiple-shooting jump); two
-/// rounds add nearly every row the first solve left out that the step
-/// violates, and the merit test on every row guards the rest. On the
-/// default jump two rounds reached the same height as eight in the same
-/// time (0.276 vs 0.272 m, with 82 vs 43 iterations of the shooting stage).
+/// (40-60 ms with the 112 variables of a multiple-shooting jump), and the
+/// merit test on every row guards against rows still left out. Measured on
+/// the default jump (30 s, Clarabel): one round reached 0.276 m with 82
+/// shooting iterations, eight 0.272 m with 43; two keep most of the
+/// speed with one more chance to add a row.
 const GENERATION_ROUNDS: usize = 2;
 
 /// The trust region's half-widths per variable: `radius` divided by how
@@ -305,36 +349,23 @@ fn variable_radii(jac: &DMatrix<f64>, radius: f64) -> Vec<f64> {
 
 /// The QP with the constraint rows `rows` only: by the dense
 /// interior-point method of [`super::qp`], or by Clarabel if that fails.
-#[allow(clippy::too_many_arguments)]
-fn solve_qp_rows(
-    x: &DVector<f64>,
-    c: &[f64],
-    g: &DVector<f64>,
-    jac: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    radius: f64,
-    nu: f64,
-    options: &SqpOptions,
-    rows: &[usize],
-) -> Option<QpStep> {
-    solve_qp_dense(x, c, g, jac, b, radius, nu, options, rows)
-        .or_else(|| solve_qp_clarabel(x, c, g, jac, b, radius, nu, options, rows))
+fn solve_qp_rows(sp: &Subproblem, rows: &[usize]) -> Option<QpStep> {
+    solve_qp_dense(sp, rows).or_else(|| solve_qp_clarabel(sp, rows))
 }
 
 /// The QP by [`super::qp`]: variables `(d, slacks)`, the rows `J_i d -
 /// s_k(i) <= -c_i`, the trust region and the bounds as bounds.
-#[allow(clippy::too_many_arguments)]
-fn solve_qp_dense(
-    x: &DVector<f64>,
-    c: &[f64],
-    g: &DVector<f64>,
-    jac: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    radius: f64,
-    nu: f64,
-    options: &SqpOptions,
-    rows: &[usize],
-) -> Option<QpStep> {
+fn solve_qp_dense(sp: &Subproblem, rows: &[usize]) -> Option<QpStep> {
+    let Subproblem {
+        x,
+        c,
+        g,
+        jac,
+        b,
+        nu,
+        options,
+        ..
+    } = *sp;
     let n = x.len();
     let ng = options.groups;
     let nv = n + ng;
@@ -355,20 +386,13 @@ fn solve_qp_dense(
         a[(r, n + options.row_group[i])] = -1.0;
         h[r] = -c[i];
     }
-    let radii = variable_radii(jac, radius);
     // A variable pinned at a bound gets a sliver of room: an interior
     // point needs lower < upper.
-    let sliver = 1e-14 * (1.0 + radius);
-    let lower = DVector::from_fn(nv, |j, _| {
-        if j < n {
-            -radii[j].min(x[j] - options.lower[j]).max(sliver)
-        } else {
-            0.0
-        }
-    });
+    let sliver = 1e-14;
+    let lower = DVector::from_fn(nv, |j, _| if j < n { -sp.down[j].max(sliver) } else { 0.0 });
     let upper = DVector::from_fn(nv, |j, _| {
         if j < n {
-            radii[j].min(options.upper[j] - x[j]).max(sliver)
+            sp.up[j].max(sliver)
         } else {
             f64::INFINITY
         }
@@ -398,18 +422,17 @@ fn solve_qp_dense(
 }
 
 /// The QP by Clarabel (sparse interior point).
-#[allow(clippy::too_many_arguments)]
-fn solve_qp_clarabel(
-    x: &DVector<f64>,
-    c: &[f64],
-    g: &DVector<f64>,
-    jac: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    radius: f64,
-    nu: f64,
-    options: &SqpOptions,
-    rows: &[usize],
-) -> Option<QpStep> {
+fn solve_qp_clarabel(sp: &Subproblem, rows: &[usize]) -> Option<QpStep> {
+    let Subproblem {
+        x,
+        c,
+        g,
+        jac,
+        b,
+        nu,
+        options,
+        ..
+    } = *sp;
     let n = x.len();
     let ng = options.groups;
     let nv = n + ng;
@@ -454,10 +477,8 @@ fn solve_qp_clarabel(
         bvec.push(0.0);
         row += 1;
     }
-    let radii = variable_radii(jac, radius);
     for j in 0..n {
-        let up = radii[j].min(options.upper[j] - x[j]).max(0.0);
-        let down = radii[j].min(x[j] - options.lower[j]).max(0.0);
+        let (up, down) = (sp.up[j], sp.down[j]);
         ai.push(row);
         aj.push(j);
         av.push(1.0);
