@@ -11,7 +11,7 @@
 //! `n x n` matrix `P + G' W G + W_bounds` (`W = Lambda S^-1`), once for the
 //! affine step and once for the centred corrector, with one Cholesky
 //! factorization. A sparse solver spends most of its time on the dense
-//! blocks here; forming `G' W G` by a dense product is the whole cost.
+//! blocks here; forming `G' W G` is the cost, so it is formed from the nonzeros of `G`.
 //! Bounds are kept apart from the rows: their part of the reduced matrix
 //! is diagonal.
 
@@ -88,6 +88,133 @@ impl Slacks {
     }
 }
 
+/// The rows of `G` as lists of their nonzero entries. The SQP's rows are
+/// mostly zeros with multiple shooting (a row sees the nodes and the states
+/// of its own piece only), and forming `G' W G` densely was most of the
+/// solver's time (a profile of the shooting stage: 43 % in that product).
+#[derive(Debug, Clone)]
+struct SparseRows {
+    n: usize,
+    /// Row `i`'s entries are `start[i]..start[i + 1]` of `columns`/`values`.
+    start: Vec<usize>,
+    columns: Vec<usize>,
+    values: Vec<f64>,
+    /// Row `i`'s runs of consecutive columns are
+    /// `run_start[i]..run_start[i + 1]` of `runs`: the products below work
+    /// run by run, on contiguous memory (a row is a few runs: the nodes,
+    /// its piece's states, a slack).
+    run_start: Vec<usize>,
+    runs: Vec<Run>,
+}
+
+/// Consecutive nonzero columns `column..column + len` of a row, whose
+/// values start at `value` in [`SparseRows::values`].
+#[derive(Debug, Clone, Copy)]
+struct Run {
+    column: usize,
+    value: usize,
+    len: usize,
+}
+
+impl SparseRows {
+    fn new(g: &DMatrix<f64>) -> Self {
+        let (m, n) = g.shape();
+        let mut start = Vec::with_capacity(m + 1);
+        let mut columns = Vec::new();
+        let mut values = Vec::new();
+        let mut run_start = Vec::with_capacity(m + 1);
+        let mut runs: Vec<Run> = Vec::new();
+        start.push(0);
+        run_start.push(0);
+        for i in 0..m {
+            let first_run = runs.len();
+            for j in 0..n {
+                let v = g[(i, j)];
+                if v != 0.0 {
+                    match runs[first_run..].last_mut() {
+                        Some(run) if run.column + run.len == j => run.len += 1,
+                        _ => runs.push(Run {
+                            column: j,
+                            value: values.len(),
+                            len: 1,
+                        }),
+                    }
+                    columns.push(j);
+                    values.push(v);
+                }
+            }
+            start.push(columns.len());
+            run_start.push(runs.len());
+        }
+        SparseRows {
+            n,
+            start,
+            columns,
+            values,
+            run_start,
+            runs,
+        }
+    }
+
+    fn row(&self, i: usize) -> (&[usize], &[f64]) {
+        let r = self.start[i]..self.start[i + 1];
+        (&self.columns[r.clone()], &self.values[r])
+    }
+
+    fn rows(&self) -> usize {
+        self.start.len() - 1
+    }
+
+    /// `G z`.
+    fn mul(&self, z: &DVector<f64>) -> DVector<f64> {
+        DVector::from_fn(self.rows(), |i, _| {
+            let (c, v) = self.row(i);
+            c.iter().zip(v).map(|(&j, &x)| x * z[j]).sum()
+        })
+    }
+
+    /// `G' y`.
+    fn tr_mul(&self, y: &DVector<f64>) -> DVector<f64> {
+        let mut out = DVector::zeros(self.n);
+        for i in 0..self.rows() {
+            let (c, v) = self.row(i);
+            for (&j, &x) in c.iter().zip(v) {
+                out[j] += x * y[i];
+            }
+        }
+        out
+    }
+
+    /// `G' diag(w) G`, from the upper triangle of each row's outer product.
+    fn weighted_gram(&self, w: &DVector<f64>) -> DMatrix<f64> {
+        let n = self.n;
+        let mut k = DMatrix::zeros(n, n);
+        let data = k.as_mut_slice();
+        for i in 0..self.rows() {
+            let (c, v) = self.row(i);
+            let runs = &self.runs[self.run_start[i]..self.run_start[i + 1]];
+            for (&cb, &vb) in c.iter().zip(v) {
+                let column = &mut data[cb * n..cb * n + n];
+                let wb = w[i] * vb;
+                // Rows `ca <= cb` of column `cb`, a run at a time.
+                for run in runs {
+                    if run.column > cb {
+                        break;
+                    }
+                    let len = run.len.min(cb + 1 - run.column);
+                    let to = &mut column[run.column..run.column + len];
+                    let from = &self.values[run.value..run.value + len];
+                    for (t, f) in to.iter_mut().zip(from) {
+                        *t += wb * f;
+                    }
+                }
+            }
+        }
+        k.fill_lower_triangle_with_upper_triangle();
+        k
+    }
+}
+
 /// The bound indices with finite values, and their bounds.
 fn finite(bounds: &DVector<f64>) -> Vec<usize> {
     (0..bounds.len())
@@ -100,10 +227,15 @@ fn finite(bounds: &DVector<f64>) -> Vec<usize> {
 /// `1/2 z'Pz + q'z + 1/2 |G z - h|^2` over all rows, the slacks are the
 /// rows' residuals and the multipliers their negatives, each family then
 /// shifted into the positive orthant by one common amount.
-fn start(qp: &Qp, up: &[usize], lo: &[usize]) -> Option<(DVector<f64>, [Slacks; 3])> {
+fn start(
+    qp: &Qp,
+    g: &SparseRows,
+    up: &[usize],
+    lo: &[usize],
+) -> Option<(DVector<f64>, [Slacks; 3])> {
     let n = qp.q.len();
-    let mut k = qp.p + qp.g.tr_mul(qp.g);
-    let mut rhs = qp.g.tr_mul(qp.h) - qp.q;
+    let mut k = qp.p + g.weighted_gram(&DVector::from_element(g.rows(), 1.0));
+    let mut rhs = g.tr_mul(qp.h) - qp.q;
     for &j in up {
         k[(j, j)] += 1.0;
         rhs[j] += qp.upper[j];
@@ -118,7 +250,7 @@ fn start(qp: &Qp, up: &[usize], lo: &[usize]) -> Option<(DVector<f64>, [Slacks; 
     }
     let z = k.cholesky()?.solve(&rhs);
     let residuals = [
-        qp.h - qp.g * &z,
+        qp.h - g.mul(&z),
         DVector::from_iterator(up.len(), up.iter().map(|&j| qp.upper[j] - z[j])),
         DVector::from_iterator(lo.len(), lo.iter().map(|&j| z[j] - qp.lower[j])),
     ];
@@ -151,21 +283,22 @@ pub fn solve(qp: &Qp) -> Option<QpSolution> {
     let up = finite(qp.upper);
     let lo = finite(qp.lower);
     let total = (m + up.len() + lo.len()).max(1) as f64;
-    let (mut z, [mut rows, mut ups, mut los]) = start(qp, &up, &lo)?;
+    let g = SparseRows::new(qp.g);
+    let (mut z, [mut rows, mut ups, mut los]) = start(qp, &g, &up, &lo)?;
     let scale_d = 1.0 + qp.q.amax();
     let scale_p = 1.0 + qp.h.amax();
     let mut best: Option<(f64, QpSolution)> = None;
     let mut since_best = 0;
     for iteration in 0..MAX_ITERATIONS {
         // Residuals: dual, primal (rows, upper, lower).
-        let mut rd = qp.p * &z + qp.q + qp.g.tr_mul(&rows.lambda);
+        let mut rd = qp.p * &z + qp.q + g.tr_mul(&rows.lambda);
         for (k, &j) in up.iter().enumerate() {
             rd[j] += ups.lambda[k];
         }
         for (k, &j) in lo.iter().enumerate() {
             rd[j] -= los.lambda[k];
         }
-        let rp = qp.g * &z + &rows.s - qp.h;
+        let rp = g.mul(&z) + &rows.s - qp.h;
         let rpu = DVector::from_iterator(
             up.len(),
             up.iter()
@@ -208,11 +341,7 @@ pub fn solve(qp: &Qp) -> Option<QpSolution> {
         }
         // The reduced matrix P + G' W G + bound weights, factored once.
         let w = rows.lambda.component_div(&rows.s);
-        let mut gw = qp.g.clone();
-        for (i, mut row) in gw.row_iter_mut().enumerate() {
-            row *= w[i].sqrt();
-        }
-        let mut k = qp.p + gw.tr_mul(&gw);
+        let mut k = qp.p + g.weighted_gram(&w);
         for (kk, &j) in up.iter().enumerate() {
             k[(j, j)] += ups.lambda[kk] / ups.s[kk];
         }
@@ -233,7 +362,7 @@ pub fn solve(qp: &Qp) -> Option<QpSolution> {
         let newton = |rc: &DVector<f64>, rcu: &DVector<f64>, rcl: &DVector<f64>| {
             let mut rhs = -&rd;
             let row_term = (rc - rows.lambda.component_mul(&rp)).component_div(&rows.s);
-            rhs += qp.g.tr_mul(&row_term);
+            rhs += g.tr_mul(&row_term);
             for (kk, &j) in up.iter().enumerate() {
                 rhs[j] += (rcu[kk] - ups.lambda[kk] * rpu[kk]) / ups.s[kk];
             }
@@ -241,7 +370,7 @@ pub fn solve(qp: &Qp) -> Option<QpSolution> {
                 rhs[j] -= (rcl[kk] - los.lambda[kk] * rpl[kk]) / los.s[kk];
             }
             let dz = chol.solve(&rhs);
-            let ds = -&rp - qp.g * &dz;
+            let ds = -&rp - g.mul(&dz);
             let dl = (-rc - rows.lambda.component_mul(&ds)).component_div(&rows.s);
             let dsu = DVector::from_iterator(
                 up.len(),
@@ -291,4 +420,37 @@ pub fn solve(qp: &Qp) -> Option<QpSolution> {
         }
     }
     best.filter(|(w, _)| *w <= ACCEPTABLE).map(|(_, s)| s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A matrix with the shooting Jacobian's shape: a dense block, then
+    /// a few scattered runs per row, and exact zeros elsewhere.
+    fn patterned(m: usize, n: usize) -> DMatrix<f64> {
+        DMatrix::from_fn(m, n, |i, j| {
+            let v = ((i * 7 + j * 13) % 17) as f64 - 8.0;
+            let in_block = j < n / 3;
+            let in_run = (j + i) % 9 < 3;
+            if (in_block || in_run) && v != 0.0 {
+                v / 3.0
+            } else {
+                0.0
+            }
+        })
+    }
+
+    #[test]
+    fn sparse_products_equal_the_dense_ones() {
+        let g = patterned(23, 17);
+        let sparse = SparseRows::new(&g);
+        let w = DVector::from_fn(23, |i, _| 0.5 + i as f64);
+        let z = DVector::from_fn(17, |j, _| (j as f64).sin());
+        let y = DVector::from_fn(23, |i, _| (i as f64).cos());
+        let dense_gram = g.transpose() * DMatrix::from_diagonal(&w) * &g;
+        assert!((sparse.weighted_gram(&w) - dense_gram).amax() < 1e-12);
+        assert!((sparse.mul(&z) - &g * &z).amax() < 1e-12);
+        assert!((sparse.tr_mul(&y) - g.transpose() * &y).amax() < 1e-12);
+    }
 }
