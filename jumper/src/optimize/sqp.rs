@@ -208,6 +208,7 @@ fn solve_qp(
     radius: f64,
     nu: f64,
     options: &SqpOptions,
+    hint: &mut Vec<usize>,
 ) -> Option<QpStep> {
     // The largest row of each key, if it can become active inside the box
     // |d| <= radius.
@@ -221,14 +222,25 @@ fn solve_qp(
             *e = i;
         }
     }
+    let can_become_active = |i: usize| {
+        let reach: f64 = jac.row(i).iter().map(|v| v.abs()).sum::<f64>() * radius;
+        c[i] + reach >= -options.feasibility_tolerance
+    };
     let mut rows: Vec<usize> = largest
         .into_values()
-        .filter(|&i| {
-            let reach: f64 = jac.row(i).iter().map(|v| v.abs()).sum::<f64>() * radius;
-            c[i] + reach >= -options.feasibility_tolerance
-        })
+        .filter(|&i| can_become_active(i))
         .collect();
     rows.sort_unstable();
+    let base = rows.len();
+    // The rows constraint generation added at the previous solve (mostly
+    // the same ones: the step moves the peaks of the same windows).
+    for &i in hint.iter() {
+        if rows[..base].binary_search(&i).is_err() && can_become_active(i) {
+            rows.push(i);
+        }
+    }
+    rows[base..].sort_unstable();
+    rows.dedup();
     let (down, up) = step_bounds(x, jac, radius, options);
     let sp = Subproblem {
         x,
@@ -248,6 +260,11 @@ fn solve_qp(
     for &i in &rows {
         in_qp[i] = true;
     }
+    let remember = |hint: &mut Vec<usize>, rows: &[usize], step: &QpStep| {
+        hint.clear();
+        hint.extend(rows.iter().copied().filter(|&i| step.multipliers[i] > 0.0));
+        hint.sort_unstable();
+    };
     for _ in 0..GENERATION_ROUNDS {
         let step = solve_qp_rows(&sp, &rows)?;
         let lin = jac * &step.d;
@@ -271,10 +288,13 @@ fn solve_qp(
             }
         }
         if !added {
+            remember(hint, &rows, &step);
             return Some(step);
         }
     }
-    solve_qp_rows(&sp, &rows)
+    let step = solve_qp_rows(&sp, &rows)?;
+    remember(hint, &rows, &step);
+    Some(step)
 }
 
 /// One QP subproblem at `x` (see the module documentation): the
@@ -625,6 +645,7 @@ where
     let mut b = DMatrix::<f64>::identity(n, n);
     let mut derivatives: Option<(DVector<f64>, DMatrix<f64>)> = None;
     let mut iteration = 0;
+    let mut hint = Vec::new();
     let stop_reason = loop {
         if stop(evaluations) {
             break SqpStop::Caller;
@@ -643,7 +664,17 @@ where
             break SqpStop::EvaluationFailed;
         };
         iteration += 1;
-        let Some(step) = solve_qp(&x, &r.constraints, g, jac, &b, radius, nu, options) else {
+        let Some(step) = solve_qp(
+            &x,
+            &r.constraints,
+            g,
+            jac,
+            &b,
+            radius,
+            nu,
+            options,
+            &mut hint,
+        ) else {
             radius *= 0.25;
             continue;
         };
