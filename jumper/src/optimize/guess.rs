@@ -223,9 +223,9 @@ fn path_response(
 /// and reaching different final speeds, without a countermovement or
 /// (starts 3 and 5) with one (the dip free in the path problem).
 pub fn start_path(k: usize, tf: f64) -> Path {
-    let starts = [0.4, 0.2, 0.6, 0.0, 0.5, 0.3];
-    let speeds = [1.0, 0.8, 1.2, 0.9, 0.7, 1.1];
-    let dips = [0.0, 0.0, 0.3, 0.0, 0.5, 0.0];
+    let starts = [0.4, 0.2, 0.6, 0.0, 0.5, 0.3, 0.0, 0.3, 0.6];
+    let speeds = [1.0, 0.8, 1.2, 0.9, 0.7, 1.1, 1.0, 1.0, 1.0];
+    let dips = [0.0, 0.0, 0.3, 0.0, 0.5, 0.0, 0.3, 0.3, 0.6];
     let i = k % starts.len();
     Path {
         t_start: (tf - SHORTEST_PUSH) * starts[i],
@@ -239,6 +239,13 @@ pub fn start_path(k: usize, tf: f64) -> Path {
         dip: [0.0, 0.0, dips[i], 0.5 * dips[i]],
     }
 }
+
+/// The order in which the multiple-shooting starts take the paths of
+/// [`start_path`]: the countermovement path (2) first. Measured with each
+/// path as the only shooting start (no passive torques, 15000
+/// evaluations): path 2 reached 0.2980 m, the collocation optimum's basin
+/// (0.2996 m); the others stopped at 0.278-0.294 m.
+pub const SHOOTING_PATHS: [usize; 6] = [2, 0, 1, 4, 5, 3];
 
 /// The best path from `start` (the SQP on the path's nine numbers) and
 /// whether it converged.

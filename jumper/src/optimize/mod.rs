@@ -941,13 +941,20 @@ const PATH_ITERATIONS: usize = 150;
 const EXTRA_STARTS: usize = 6;
 /// Levenberg-Marquardt iterations of the tracking fit of a guess.
 const TRACK_ITERATIONS: usize = 30;
-/// Share of a start's time the multiple-shooting stage may take (the rest
-/// is single shooting from its result).
-const SHOOTING_SHARE: f64 = 0.7;
-/// Weight of a shooting start in the split of the budget (the others 1).
-/// On the default jump the shooting stage was still climbing after 15 s
-/// (0.273 m) and converged after about 40 s (0.2927 m).
-const SHOOTING_WEIGHT: f64 = 2.0;
+/// Share of a start's time (or evaluations) the multiple-shooting stage
+/// may take; the rest is single shooting from its result, which mostly
+/// repairs the violations its simulation shows. Session 4: from the
+/// countermovement path the shooting stage is still climbing when it is
+/// stopped (no passive torques: 0.2966 m after 5700 evaluations, 0.3003 m
+/// after 15000), so it gets most of the time (was 0.7).
+const SHOOTING_SHARE: f64 = 0.85;
+/// Weight of a shooting start in the split of the budget (the others 1),
+/// with every node free: the first shooting start is the one that reaches
+/// the collocation optimum's basin, so it gets 4 of the first two starts'
+/// 5 shares (24 s of 30; was 2 of 3). Not separately measured: with the
+/// other session-4 changes, none 0.2808 -> 0.2981 m in 30 s (loads 3 and
+/// 1.7).
+const SHOOTING_WEIGHT: f64 = 4.0;
 
 impl Optimizer {
     /// The multiple-shooting stage of a start: the SQP on the free nodes
@@ -1067,12 +1074,21 @@ impl Optimizer {
         let mut best_phase_converged = false;
         // With multiple shooting on (and possible: no free pose or
         // duration), the even starts shoot.
+        // The search stages of a shooting start (its path and the multiple
+        // shooting) run with the ground torque off, i.e. with the foot's
+        // `toe <= 0` of that problem: the stiff, kinked ground torque
+        // (jumper-model.md) spoils their linear models (with it, shooting
+        // stopped 13-23 % below the no-ground heights), and a jump that
+        // keeps the heel off the floor is a jump of the real problem too,
+        // which the single-shooting stage then refines with the ground on.
+        let search = Problem::new(&ground_off(&p.base), c);
         let shooting_form = if c.guess && c.shooting_pieces > 0 {
-            shooting::Shooting::new(p, c.shooting_pieces)
+            shooting::Shooting::new(&search, c.shooting_pieces)
         } else {
             None
         };
         let shoots = shooting_form.is_some();
+        let all_free = p.dim() == CURVES.len() * NODES;
         let starts = if c.guess { c.starts } else { 1 };
         // Starts beyond `starts` while at least a quarter of the budget is left.
         let most = if c.guess { starts.max(EXTRA_STARTS) } else { 1 };
@@ -1089,9 +1105,11 @@ impl Optimizer {
                 break;
             }
             // A start's share of what is left: a shooting start counts
-            // twice (it needs the time; see SHOOTING_WEIGHT).
+            // more (it needs the time; see SHOOTING_WEIGHT) unless nodes
+            // are locked (task 9), where only the homotopy of the other
+            // starts has found feasible jumps.
             let weight = |j: usize| {
-                if shoots && j.is_multiple_of(2) {
+                if shoots && j.is_multiple_of(2) && all_free {
                     SHOOTING_WEIGHT
                 } else {
                     1.0
@@ -1111,15 +1129,20 @@ impl Optimizer {
                     || eval_deadline.is_some_and(|e| evals >= e)
             };
             // With multiple shooting on, the starts alternate: even starts
-            // shoot from path k / 2, odd ones fit path k / 2 by single
-            // shooting (the previous method, which copes better with the
-            // stiff ground torque); the best of all wins.
+            // shoot from the paths in the order of `SHOOTING_PATHS`, odd
+            // ones fit path k / 2 by single shooting (the previous method,
+            // which copes better with the stiff ground torque); the best of
+            // all wins.
             let shooting = shooting_form.as_ref().filter(|_| k.is_multiple_of(2));
-            let path_index = if shoots { k / 2 } else { k };
+            let path_index = match (shooting, shoots) {
+                (Some(_), _) => guess::SHOOTING_PATHS[(k / 2) % guess::SHOOTING_PATHS.len()],
+                (None, true) => k / 2,
+                (None, false) => k,
+            };
             // The guess.
             let (path, _) = if c.guess {
                 guess::optimize_path(
-                    p,
+                    if shooting.is_some() { &search } else { p },
                     &guess::start_path(path_index, p.base.controls.duration),
                     PATH_ITERATIONS,
                     || out_of_budget(evaluations),
@@ -1142,16 +1165,30 @@ impl Optimizer {
                 // then single shooting (below) from its nodes.
                 let e_start = evaluations;
                 let ms_deadline = t0 + SHOOTING_SHARE * (deadline - t0);
+                let ms_eval_deadline = eval_deadline.map(|d| {
+                    e_start + (SHOOTING_SHARE * d.saturating_sub(e_start) as f64) as usize
+                });
+                // The single-shooting stage starts from the shooting iterate
+                // whose simulation is best by the penalty's measure, not
+                // from the last one: the defects the shooting stage allows
+                // grow along the unstable jump, and the last iterate's
+                // simulation may be several units outside (seen: 6).
+                let mut polish_from: Option<(f64, Settings)> = None;
                 let (x, used) = self.shoot(
                     ms,
                     &path,
                     &start_settings,
-                    &mut |e| out_of_budget(e_start + e) || clock.elapsed() >= ms_deadline,
-                    &mut |settings, evals, radius, penalty| {
+                    &mut |e| {
+                        out_of_budget(e_start + e)
+                            || clock.elapsed() >= ms_deadline
+                            || ms_eval_deadline.is_some_and(|d| e_start + e >= d)
+                    },
+                    &mut |mut settings, evals, radius, penalty| {
+                        settings.passive = p.base.passive;
                         generation += 1;
                         let a = consider(
                             &Candidate {
-                                settings,
+                                settings: settings.clone(),
                                 phase,
                                 generation,
                                 evaluations: e_start + evals,
@@ -1168,10 +1205,16 @@ impl Optimizer {
                         {
                             phase_best_height = a.height;
                         }
+                        let merit = a.height / nlp::HEIGHT_SCALE - a.violation;
+                        if merit.is_finite() && polish_from.as_ref().is_none_or(|(m, _)| merit > *m)
+                        {
+                            polish_from = Some((merit, settings));
+                        }
                     },
                 );
                 evaluations += used;
-                start_settings = ms.settings(&x);
+                start_settings = polish_from.map_or_else(|| ms.settings(&x), |(_, s)| s);
+                start_settings.passive = p.base.passive;
             } else if locked.is_empty() && c.guess {
                 // Fit the nodes so that the simulated motion follows the path.
                 let e_start = evaluations;
@@ -1366,6 +1409,13 @@ struct Candidate {
 
 /// Assesses `candidate` (one simulation, as `jumper simulate`), keeps it
 /// if it beats the best, and reports the progress.
+/// `settings` with the ground torque off.
+fn ground_off(settings: &Settings) -> Settings {
+    let mut off = settings.clone();
+    off.passive.ground = false;
+    off
+}
+
 fn consider(
     candidate: &Candidate,
     config: &OptimizeSettings,
