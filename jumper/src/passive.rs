@@ -14,6 +14,9 @@
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
+mod exp;
+use exp::exp_n;
+
 /// Index of each joint in `q`, `u` and the torque arrays.
 pub const TOE: usize = 0;
 /// See [`TOE`].
@@ -94,7 +97,19 @@ pub struct ExpTerm {
 impl ExpTerm {
     /// The term's torque at angle `q`.
     pub fn value(&self, q: f64) -> f64 {
-        self.amplitude * (self.rate * (q - self.angle)).exp()
+        self.value_of_exp(exp_n([self.exponent(q)])[0])
+    }
+
+    /// The exponent `rate (q - angle)`.
+    #[inline]
+    fn exponent(&self, q: f64) -> f64 {
+        self.rate * (q - self.angle)
+    }
+
+    /// The torque given `exp(self.exponent(q))`.
+    #[inline]
+    fn value_of_exp(&self, e: f64) -> f64 {
+        self.amplitude * e
     }
 
     /// Its derivative with respect to `q`.
@@ -129,7 +144,24 @@ pub struct JointLimit {
 impl JointLimit {
     /// Torque per leg at angle `q`, N m, positive in extension.
     pub fn torque(&self, q: f64) -> f64 {
-        self.offset + self.flexion_stop.value(q) + self.extension_stop.value(q)
+        self.torque_of_exps(exp_n(self.exponents(q)))
+    }
+
+    /// The exponents of the flexion and the extension stop at `q`.
+    #[inline]
+    fn exponents(&self, q: f64) -> [f64; 2] {
+        [
+            self.flexion_stop.exponent(q),
+            self.extension_stop.exponent(q),
+        ]
+    }
+
+    /// The torque per leg given the exponentials of [`Self::exponents`].
+    #[inline]
+    fn torque_of_exps(&self, [flexion, extension]: [f64; 2]) -> f64 {
+        self.offset
+            + self.flexion_stop.value_of_exp(flexion)
+            + self.extension_stop.value_of_exp(extension)
     }
 
     /// `dT/dq` per leg.
@@ -233,10 +265,18 @@ impl Ligaments {
     }
 
     /// Extension torques `[toe, ankle, knee, hip]`, N m (the toe entry is 0).
+    /// The six exponentials go through one batched `exp_n`.
     pub fn torque(&self, q: [f64; 4], u: [f64; 4]) -> [f64; 4] {
+        let limits = self.limits();
+        let mut exponents = [0.0; 6];
+        for (pair, (j, limit)) in exponents.chunks_exact_mut(2).zip(limits) {
+            pair.copy_from_slice(&limit.exponents(q[j]));
+        }
+        let exps = exp_n(exponents);
         let mut t = [0.0; 4];
-        for (j, limit) in self.limits() {
-            t[j] = self.legs * limit.torque(q[j]) + self.joint_damping * u[j];
+        for (pair, (j, limit)) in exps.chunks_exact(2).zip(limits) {
+            let per_leg = limit.torque_of_exps([pair[0], pair[1]]);
+            t[j] = self.legs * per_leg + self.joint_damping * u[j];
         }
         t
     }
