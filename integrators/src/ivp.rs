@@ -191,18 +191,19 @@ where
 {
     let t0 = stepper.t();
     let y0 = stepper.y().clone();
+    let (times, record_steps, dense) = match output {
+        Output::Steps => (Vec::new(), true, false),
+        Output::Dense => (Vec::new(), true, true),
+        Output::Times(ts) => (ts, false, false),
+    };
+    // The output times are known: room for all of them at once.
     let mut sol = Solution {
-        t: Vec::new(),
-        y: Vec::new(),
+        t: Vec::with_capacity(times.len()),
+        y: Vec::with_capacity(times.len()),
         events: Vec::new(),
         dense: Vec::new(),
         stats: *stepper.stats(),
         status: Status::Finished,
-    };
-    let (times, record_steps, dense) = match &output {
-        Output::Steps => (Vec::new(), true, false),
-        Output::Dense => (Vec::new(), true, true),
-        Output::Times(ts) => (ts.clone(), false, false),
     };
     let t_end = match (t_end, times.last()) {
         (Some(te), _) => te,

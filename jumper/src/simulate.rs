@@ -21,6 +21,7 @@
 //! (jumper-model.md, "Ground reaction force and jump height"):
 //! `F_T = F.x`, `F_N = F.y`.
 
+use std::cell::Cell;
 use std::fmt;
 use std::io::{self, Write};
 
@@ -304,6 +305,17 @@ impl Jumper {
         self.evaluate(t, y).ground_force.y
     }
 
+    /// F_N at `y` given its accelerations `udot` (from [`Self::accelerations`]):
+    /// `m_total (J_y u' + (Jdot u)_y + g)` with only the mass-centre terms
+    /// computed, not M, c and g again. Equal to [`Self::normal_force`] up to
+    /// rounding (the take-off event's path).
+    fn normal_force_given(&self, y: &State, udot: &Joints) -> f64 {
+        let (q, u) = split(y);
+        let j_y = self.model.com_jacobian(&q).row(1).transpose();
+        let a_y = j_y.dot(udot) + self.model.com_jdot_u(&q, &u).y;
+        self.model.total_mass() * (a_y + self.model.params().g)
+    }
+
     /// The mass-centre height above standing at the end of a flight that
     /// starts from height `h` with vertical speed `hdot` (seed Eq. 4, with
     /// the square on the velocity restored as in jumper-model.md):
@@ -323,12 +335,29 @@ fn split(y: &State) -> (Joints, Joints) {
     )
 }
 
+/// One right-hand side the integrator asked for: the state and the
+/// accelerations there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RhsRecord {
+    pub t: f64,
+    pub y: State,
+    pub udot: Joints,
+}
+
+/// The last right-hand side, shared between the ODE and the take-off event.
+/// Radau and Dormand-Prince evaluate f at the end of every accepted step (the
+/// next step's start), exactly where the driver checks the events next, so
+/// the event reuses those accelerations instead of solving for them again.
+pub type LastRhs = Cell<Option<RhsRecord>>;
+
 /// The jumper as an ODE problem for the integrators. Records the first
 /// non-finite torque it meets, to explain a failed integration.
 pub struct JumperOde<'a> {
     pub jumper: &'a Jumper,
     /// The first (t, joint, actuator or passive) whose torque was not finite.
     pub nonfinite: Option<NonFiniteTorque>,
+    /// Where to record each right-hand side, if anywhere.
+    last_rhs: Option<&'a LastRhs>,
 }
 
 impl<'a> JumperOde<'a> {
@@ -336,6 +365,15 @@ impl<'a> JumperOde<'a> {
         JumperOde {
             jumper,
             nonfinite: None,
+            last_rhs: None,
+        }
+    }
+
+    /// Like [`JumperOde::new`], recording every right-hand side in `last_rhs`.
+    pub fn recording(jumper: &'a Jumper, last_rhs: &'a LastRhs) -> Self {
+        JumperOde {
+            last_rhs: Some(last_rhs),
+            ..JumperOde::new(jumper)
         }
     }
 
@@ -371,7 +409,21 @@ impl OdeProblem<Const<NY>> for JumperOde<'_> {
         if !udot.iter().all(|x| x.is_finite()) {
             self.note_nonfinite(t, &actuator, &passive);
         }
+        if let Some(last) = self.last_rhs {
+            last.set(Some(RhsRecord { t, y: *y, udot }));
+        }
     }
+}
+
+/// F_N at `(t, y)` for the take-off event: from the recorded accelerations
+/// when the integrator's last right-hand side was at exactly this point,
+/// else computed afresh.
+fn takeoff_event_value(jumper: &Jumper, last_rhs: &LastRhs, t: f64, y: &State) -> f64 {
+    let udot = match last_rhs.get() {
+        Some(r) if r.t == t && r.y == *y => r.udot,
+        _ => jumper.accelerations(t, y).0,
+    };
+    jumper.normal_force_given(y, &udot)
 }
 
 /// Solves `m x = b` for a symmetric positive definite 4 x 4 `m`, on the
@@ -383,29 +435,35 @@ impl OdeProblem<Const<NY>> for JumperOde<'_> {
 /// the four square roots on the critical path of every right-hand side.
 #[inline]
 pub fn solve_spd(m: &SMatrix<f64, NQ, NQ>, b: &Joints) -> Option<Joints> {
+    // Column-major columns; `m` is symmetric, so column i is row i.
+    let m: [[f64; NQ]; NQ] = (*m).into();
     let mut l = [[0.0; NQ]; NQ];
     let mut d = [0.0; NQ];
     let mut inv_d = [0.0; NQ];
+    // Fixed-length arrays and loops (not slices of length j): LLVM unrolls
+    // the whole factorization into straight-line code.
     for j in 0..NQ {
         // v_k = l_jk d_k, k < j.
         let mut v = [0.0; NQ];
         for k in 0..j {
             v[k] = l[j][k] * d[k];
         }
-        let dj = m[(j, j)] - dot(&l[j][..j], &v[..j]);
-        if !(dj > 0.0 && dj.is_finite()) {
+        let dj = m[j][j] - dot_first(j, &l[j], &v);
+        // Positive and finite (NaN fails both), as two plain comparisons:
+        // `is_finite` here compiled to some 25 integer instructions a pivot.
+        if !(dj > 0.0 && dj < f64::INFINITY) {
             return None;
         }
         d[j] = dj;
         inv_d[j] = 1.0 / dj;
         for i in j + 1..NQ {
-            l[i][j] = (m[(i, j)] - dot(&l[i][..j], &v[..j])) * inv_d[j];
+            l[i][j] = (m[j][i] - dot_first(j, &l[i], &v)) * inv_d[j];
         }
     }
     // L z = b, then D y = z and L^T x = y.
     let mut x = [0.0; NQ];
     for i in 0..NQ {
-        x[i] = b[i] - dot(&l[i][..i], &x[..i]);
+        x[i] = b[i] - dot_first(i, &l[i], &x);
     }
     for i in (0..NQ).rev() {
         let mut s = x[i] * inv_d[i];
@@ -417,9 +475,14 @@ pub fn solve_spd(m: &SMatrix<f64, NQ, NQ>, b: &Joints) -> Option<Joints> {
     Some(Joints::from(x))
 }
 
-#[inline]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+/// `sum_(k < n) a_k b_k`, summed in order from -0 (as `Iterator::sum` does).
+#[inline(always)]
+fn dot_first(n: usize, a: &[f64; NQ], b: &[f64; NQ]) -> f64 {
+    let mut s = -0.0;
+    for k in 0..n {
+        s += a[k] * b[k];
+    }
+    s
 }
 
 /// One sample of the time series.
@@ -674,9 +737,10 @@ pub fn simulate_jumper(jumper: &Jumper, options: &SimOptions) -> Result<SimResul
     check_options(options, duration)?;
     let y0 = jumper.initial_state();
     let limits = summary::limit_checks(jumper.passive());
+    let last_rhs = LastRhs::new(None);
     let mut events = Vec::with_capacity(1 + limits.len());
     events.push(Event::new(
-        |t, y: &State| jumper.normal_force(t, y),
+        |t, y: &State| takeoff_event_value(jumper, &last_rhs, t, y),
         Direction::Falling,
         false,
     ));
@@ -689,7 +753,7 @@ pub fn simulate_jumper(jumper: &Jumper, options: &SimOptions) -> Result<SimResul
         ));
     }
     let integrator_options = integrator_options(jumper, options);
-    let mut ode = JumperOde::new(jumper);
+    let mut ode = JumperOde::recording(jumper, &last_rhs);
     let output = Output::Times(output_times(duration, options.output_step));
     let outcome = match options.integrator {
         Integrator::Radau => {
@@ -858,4 +922,43 @@ pub fn write_csv(samples: &[Sample], out: &mut impl Write) -> io::Result<()> {
         writeln!(out, "{line}")?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn takeoff_event_value_is_the_normal_force_from_either_path() {
+        // States along the example jump with both passive torques; the event
+        // reuses recorded accelerations (or solves for them) and computes only
+        // the mass-centre terms, `normal_force` goes through `evaluate`.
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/examples/settings/task7-ground-ligament.toml"
+        );
+        let jumper = Jumper::new(&Settings::load(path).unwrap()).unwrap();
+        let r = simulate_jumper(&jumper, &SimOptions::default()).unwrap();
+        let bw = r.summary.body_weight;
+        let last = LastRhs::new(None);
+        for s in r.samples.iter().step_by(25) {
+            let mut y = State::zeros();
+            y.fixed_rows_mut::<NQ>(0).copy_from_slice(&s.q);
+            y.fixed_rows_mut::<NQ>(NQ).copy_from_slice(&s.u);
+            let want = jumper.normal_force(s.t, &y);
+            let fresh = takeoff_event_value(&jumper, &last, s.t, &y);
+            // Record a right-hand side at this state, as the integrator does.
+            let mut ode = JumperOde::recording(&jumper, &last);
+            let mut dy = State::zeros();
+            ode.rhs(s.t, &y, &mut dy);
+            let recorded = takeoff_event_value(&jumper, &last, s.t, &y);
+            assert_eq!(recorded, fresh, "t = {}", s.t);
+            assert!(
+                (fresh - want).abs() < 1e-12 * bw,
+                "t = {}: {fresh} vs {want}",
+                s.t
+            );
+            assert_eq!(want, s.normal_force);
+        }
+    }
 }
