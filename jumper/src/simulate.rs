@@ -416,14 +416,16 @@ impl OdeProblem<Const<NY>> for JumperOde<'_> {
 }
 
 /// F_N at `(t, y)` for the take-off event: from the recorded accelerations
-/// when the integrator's last right-hand side was at exactly this point,
-/// else computed afresh.
+/// when the integrator's last right-hand side was at exactly this point
+/// (Radau's and Dormand-Prince's step ends), else by [`Jumper::normal_force`]
+/// (root finding on the dense output, BDF's step ends: there one generated
+/// call for all the terms is cheaper than the accelerations and the
+/// mass-centre terms apart).
 fn takeoff_event_value(jumper: &Jumper, last_rhs: &LastRhs, t: f64, y: &State) -> f64 {
-    let udot = match last_rhs.get() {
-        Some(r) if r.t == t && r.y == *y => r.udot,
-        _ => jumper.accelerations(t, y).0,
-    };
-    jumper.normal_force_given(y, &udot)
+    match last_rhs.get() {
+        Some(r) if r.t == t && r.y == *y => jumper.normal_force_given(y, &r.udot),
+        _ => jumper.normal_force(t, y),
+    }
 }
 
 /// Solves `m x = b` for a symmetric positive definite 4 x 4 `m`, on the
@@ -930,9 +932,9 @@ mod tests {
 
     #[test]
     fn takeoff_event_value_is_the_normal_force_from_either_path() {
-        // States along the example jump with both passive torques; the event
-        // reuses recorded accelerations (or solves for them) and computes only
-        // the mass-centre terms, `normal_force` goes through `evaluate`.
+        // States along the example jump with both passive torques: with
+        // recorded accelerations the event computes only the mass-centre
+        // terms, without them it is `normal_force` (through `evaluate`).
         let path = concat!(
             env!("CARGO_MANIFEST_DIR"),
             "/examples/settings/task7-ground-ligament.toml"
@@ -946,19 +948,22 @@ mod tests {
             y.fixed_rows_mut::<NQ>(0).copy_from_slice(&s.q);
             y.fixed_rows_mut::<NQ>(NQ).copy_from_slice(&s.u);
             let want = jumper.normal_force(s.t, &y);
+            assert_eq!(want, s.normal_force);
             let fresh = takeoff_event_value(&jumper, &last, s.t, &y);
+            assert_eq!(fresh, want, "t = {}", s.t);
             // Record a right-hand side at this state, as the integrator does.
             let mut ode = JumperOde::recording(&jumper, &last);
             let mut dy = State::zeros();
             ode.rhs(s.t, &y, &mut dy);
             let recorded = takeoff_event_value(&jumper, &last, s.t, &y);
-            assert_eq!(recorded, fresh, "t = {}", s.t);
             assert!(
-                (fresh - want).abs() < 1e-12 * bw,
-                "t = {}: {fresh} vs {want}",
+                (recorded - want).abs() < 1e-12 * bw,
+                "t = {}: {recorded} vs {want}",
                 s.t
             );
-            assert_eq!(want, s.normal_force);
+            // The same state at another time is not the recorded point.
+            let later = takeoff_event_value(&jumper, &last, s.t + 1e-3, &y);
+            assert_eq!(later, jumper.normal_force(s.t + 1e-3, &y));
         }
     }
 }
