@@ -722,9 +722,41 @@ where
         if saturated && !feasible && step_norm < 0.5 * radius && nu < options.max_penalty {
             nu = (nu * 2.0).min(options.max_penalty);
         }
-        let trial_x = &x + d;
+        let mut trial_x = &x + d;
         evaluations += 1;
-        let trial = f(&trial_x).filter(|t| t.constraints.len() == r.constraints.len());
+        let same_shape = |t: &Response| t.constraints.len() == r.constraints.len();
+        let mut trial = f(&trial_x).filter(same_shape);
+        let mut moved = d.clone();
+        // Second-order correction (Fletcher 1987, sec. 14.4): a step the
+        // merit would reject is solved again with each row's linearization
+        // shifted by what the step's evaluation showed of its curvature,
+        // `c(x + d) - J d`; the corrected step replaces it if it is better.
+        if let Some(t) = trial.as_ref()
+            && phi - merit(t, nu, options) < 0.1 * predicted
+        {
+            let jd = jac * d;
+            let shifted: Vec<f64> = t
+                .constraints
+                .iter()
+                .zip(jd.iter())
+                .map(|(c, j)| c - j)
+                .collect();
+            let mut soc_hint = hint.clone();
+            if let Some(soc) =
+                solve_qp(&x, &shifted, g, jac, &b, radius, nu, options, &mut soc_hint)
+            {
+                let soc_x = &x + &soc.d;
+                evaluations += 1;
+                if let Some(t2) = f(&soc_x).filter(same_shape)
+                    && merit(&t2, nu, options) < merit(t, nu, options)
+                {
+                    trial_x = soc_x;
+                    trial = Some(t2);
+                    moved = soc.d;
+                }
+            }
+        }
+        let d = &moved;
         let accepted = match trial {
             Some(t) => {
                 let actual = phi - merit(&t, nu, options);
