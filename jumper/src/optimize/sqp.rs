@@ -16,7 +16,10 @@
 //! (always feasible thanks to the slacks `s`, one per group), and accepts
 //! `x + d` when the exact penalty `phi = f + nu sum_k max(0, max_i c_i)`
 //! falls by at least a tenth of what the model predicted; the trust radius
-//! `Delta` grows after good steps and shrinks after bad ones. `B` is a
+//! `Delta` grows after good steps and shrinks after bad ones; a step the
+//! merit would reject first gets one second-order correction (the QP again
+//! with the rows shifted to `c(x + d) - J d`, Fletcher 1987, sec. 14.4),
+//! which curved constraints (the defects of multiple shooting) need. `B` is a
 //! damped-BFGS approximation of the Lagrangian's Hessian (Powell 1978),
 //! with the QP's multipliers. The gradient `g` and the Jacobian `J` are
 //! forward differences, the `n` evaluations in parallel (rayon). The QP is
