@@ -223,9 +223,9 @@ fn path_response(
 /// and reaching different final speeds, without a countermovement or
 /// (starts 3 and 5) with one (the dip free in the path problem).
 pub fn start_path(k: usize, tf: f64) -> Path {
-    let starts = [0.4, 0.2, 0.6, 0.0, 0.5, 0.3, 0.0, 0.3, 0.6];
-    let speeds = [1.0, 0.8, 1.2, 0.9, 0.7, 1.1, 1.0, 1.0, 1.0];
-    let dips = [0.0, 0.0, 0.3, 0.0, 0.5, 0.0, 0.3, 0.3, 0.6];
+    let starts = [0.4, 0.2, 0.6, 0.0, 0.5, 0.3];
+    let speeds = [1.0, 0.8, 1.2, 0.9, 0.7, 1.1];
+    let dips = [0.0, 0.0, 0.3, 0.0, 0.5, 0.0];
     let i = k % starts.len();
     Path {
         t_start: (tf - SHORTEST_PUSH) * starts[i],

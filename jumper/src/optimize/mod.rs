@@ -1200,11 +1200,7 @@ impl Optimizer {
                             &mut best,
                             &mut progress,
                         );
-                        if a.feasible()
-                            && (phase_best_height.is_nan() || a.height > phase_best_height)
-                        {
-                            phase_best_height = a.height;
-                        }
+                        raise_feasible(&mut phase_best_height, &a);
                         let merit = a.height / nlp::HEIGHT_SCALE - a.violation;
                         if merit.is_finite() && polish_from.as_ref().is_none_or(|(m, _)| merit > *m)
                         {
@@ -1323,11 +1319,7 @@ impl Optimizer {
                             &mut best,
                             &mut progress,
                         );
-                        if a.feasible()
-                            && (phase_best_height.is_nan() || a.height > phase_best_height)
-                        {
-                            phase_best_height = a.height;
-                        }
+                        raise_feasible(&mut phase_best_height, &a);
                     }
                 },
             );
@@ -1359,9 +1351,7 @@ impl Optimizer {
                 &mut best,
                 &mut progress,
             );
-            if a.feasible() && (phase_best_height.is_nan() || a.height > phase_best_height) {
-                phase_best_height = a.height;
-            }
+            raise_feasible(&mut phase_best_height, &a);
             if best.evaluation != before || best.phase == phase {
                 best_phase_converged = reason.converged();
             }
@@ -1409,6 +1399,13 @@ struct Candidate {
 
 /// Assesses `candidate` (one simulation, as `jumper simulate`), keeps it
 /// if it beats the best, and reports the progress.
+/// Raises a phase's best feasible height (NaN: none yet) to `a`'s.
+fn raise_feasible(best_height: &mut f64, a: &Assessment) {
+    if a.feasible() && (best_height.is_nan() || a.height > *best_height) {
+        *best_height = a.height;
+    }
+}
+
 /// `settings` with the ground torque off.
 fn ground_off(settings: &Settings) -> Settings {
     let mut off = settings.clone();

@@ -243,7 +243,6 @@ fn solve_qp(
         }
     }
     rows[base..].sort_unstable();
-    rows.dedup();
     let (down, up) = step_bounds(x, jac, radius, options);
     let sp = Subproblem {
         x,
