@@ -201,7 +201,7 @@ fn path_response(
         let t = tf * k as f64 / (GRID - 1) as f64;
         let state = quintics.state(t);
         let (torque, force) = inverse_dynamics(model, &passive, &state);
-        rows.sample(&state.q.into(), &state.u.into(), &torque.into(), force);
+        rows.sample(t, &state.q.into(), &state.u.into(), &torque.into(), force);
     }
     let qf = Joints::from(path.q_final);
     let uf = Joints::from(path.u_final);
@@ -330,9 +330,10 @@ fn probe_groups(
     let checks = summary::limit_checks(&passive);
     let mut rows = Rows::new(&problem.config, &checks).with_window(PATH_WINDOW);
     for k in 0..GRID {
-        let state = quintics.state(tf * k as f64 / (GRID - 1) as f64);
+        let t = tf * k as f64 / (GRID - 1) as f64;
+        let state = quintics.state(t);
         let (torque, force) = inverse_dynamics(model, &passive, &state);
-        rows.sample(&state.q.into(), &state.u.into(), &torque.into(), force);
+        rows.sample(t, &state.q.into(), &state.u.into(), &torque.into(), force);
     }
     Some((rows.groups, rows.keys))
 }

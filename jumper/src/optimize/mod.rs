@@ -1081,7 +1081,19 @@ impl Optimizer {
         // stopped 13-23 % below the no-ground heights), and a jump that
         // keeps the heel off the floor is a jump of the real problem too,
         // which the single-shooting stage then refines with the ground on.
-        let search = Problem::new(&ground_off(&p.base), c);
+        // "Off the floor" means with a gap (`nlp::FloorClearance`): a heel
+        // that grazes the floor meets the ground torque's damper.
+        // The single-shooting stage keeps the same gap (`local`): without
+        // it, that stage let the heel sink back to 1e-6 rad above the floor,
+        // where a 1e-3 N m change of a node makes it touch (a kink of the
+        // height that stalled the SQP). Candidates are judged without it.
+        let floor = p
+            .base
+            .passive
+            .ground
+            .then_some(nlp::FloorClearance::DEFAULT);
+        let search = Problem::new(&ground_off(&p.base), c).with_floor_clearance(floor);
+        let local = p.clone().with_floor_clearance(floor);
         let shooting_form = if c.guess && c.shooting_pieces > 0 {
             shooting::Shooting::new(&search, c.shooting_pieces)
         } else {
@@ -1232,7 +1244,7 @@ impl Optimizer {
                     free_nodes: None,
                     ..c.clone()
                 };
-                let full = Problem::new(&p.base, &full_config);
+                let full = Problem::new(&p.base, &full_config).with_floor_clearance(floor);
                 let x0 = full.encode(&start_settings);
                 let targets: Vec<(usize, f64)> = full
                     .variables
@@ -1291,11 +1303,11 @@ impl Optimizer {
             // The local method on the free numbers.
             let x0 = p.encode(&start_settings);
             evaluations += 1;
-            let Some(groups) = nlp::simulated_groups(p, &x0, &[]) else {
+            let Some(groups) = nlp::simulated_groups(&local, &x0, &[]) else {
                 continue;
             };
-            let f = |x: &DVector<f64>| nlp::simulated(p, x, &[]);
-            let options = sqp_options(p, groups);
+            let f = |x: &DVector<f64>| nlp::simulated(&local, x, &[]);
+            let options = sqp_options(&local, groups);
             let e_start = evaluations;
             let r = sqp::minimize(
                 &f,

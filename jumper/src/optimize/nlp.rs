@@ -12,6 +12,7 @@ use nalgebra::DVector;
 use super::OptimizeSettings;
 use super::problem::{Problem, sim_options};
 use super::sqp::Response;
+use crate::passive;
 use crate::settings::CURVES;
 use crate::simulate;
 use crate::summary::{self, LimitCheck, LimitKind};
@@ -48,6 +49,45 @@ pub struct Rows<'a> {
     samples: usize,
     in_sample: usize,
     window: usize,
+    floor: Option<FloorClearance>,
+}
+
+/// A gap the heel keeps above the floor: the toe's `toe <= 0` row becomes
+/// `toe <= -clearance(t)`.
+///
+/// With the ground torque on, the search stages run on the problem with it
+/// off ([`super::Optimizer`]), whose optimum lets the heel graze the floor
+/// inside the angle tolerance (the no-passive optimum touches it twice, at
+/// +4e-5 rad). With the ground torque on, each graze meets the floor's
+/// damper (300 N m s/rad times the heel's speed: about 20 N m for a few
+/// milliseconds), and the unstable squat grows that into another jump: the
+/// search's answer is not a jump of the real problem. With a gap, the heel
+/// never reaches the floor, and the ground-off and ground-on simulations
+/// are the same. The gap grows as `(t / ramp)^2` from zero, as a heel
+/// lifting from rest does, since the foot starts flat.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FloorClearance {
+    /// The gap, degrees of toe rotation.
+    pub angle_deg: f64,
+    /// The time by which the whole gap is reached, s.
+    pub ramp: f64,
+}
+
+impl FloorClearance {
+    /// Default gap: 0.02 degrees (3.5e-4 rad, 0.07 mm at a 0.2 m heel),
+    /// eight times the rows' aim inside the angle tolerance, and far above
+    /// the simulation's error; reached 20 ms after the start, when a heel
+    /// lifting at the no-passive optimum's 35 rad/s^2 is 7e-3 rad up.
+    pub const DEFAULT: FloorClearance = FloorClearance {
+        angle_deg: 0.02,
+        ramp: 0.02,
+    };
+
+    /// The gap at time `t`, degrees.
+    pub fn at(&self, t: f64) -> f64 {
+        let r = (t / self.ramp).clamp(0.0, 1.0);
+        self.angle_deg * r * r
+    }
 }
 
 /// Samples per window of near-duplicate rows (10 ms at the 1 ms output step).
@@ -68,7 +108,14 @@ impl<'a> Rows<'a> {
             samples: 0,
             in_sample: usize::MAX,
             window: WINDOW,
+            floor: None,
         }
+    }
+
+    /// Rows whose toe limit keeps the heel `floor` above the floor.
+    pub fn with_floor_clearance(mut self, floor: Option<FloorClearance>) -> Self {
+        self.floor = floor;
+        self
     }
 
     /// Rows whose near-duplicate windows span `window` samples.
@@ -90,9 +137,16 @@ impl<'a> Rows<'a> {
         self.keys.push(key);
     }
 
-    /// The path constraints at one instant: envelope (both sides, every
+    /// The path constraints at time `t`: envelope (both sides, every
     /// joint), no pull, friction cone, joint ranges.
-    pub fn sample(&mut self, q: &[f64; 4], u: &[f64; 4], torque: &[f64; 4], force: (f64, f64)) {
+    pub fn sample(
+        &mut self,
+        t: f64,
+        q: &[f64; 4],
+        u: &[f64; 4],
+        torque: &[f64; 4],
+        force: (f64, f64),
+    ) {
         self.in_sample = 0;
         let c = self.config;
         let tol_t = MARGIN * c.torque_tolerance;
@@ -112,10 +166,15 @@ impl<'a> Rows<'a> {
         let tol_a = MARGIN * c.angle_tolerance_deg;
         for check in self.checks {
             let past = (check.limit - q[check.joint]).to_degrees();
-            let past = match check.kind {
+            let mut past = match check.kind {
                 LimitKind::Hyperextension => past,
                 LimitKind::Hyperflexion => -past,
             };
+            if let (Some(floor), passive::TOE, LimitKind::Hyperflexion) =
+                (self.floor, check.joint, check.kind)
+            {
+                past += floor.at(t);
+            }
             self.push(GROUP_JOINTS, (past - tol_a) / ANGLE_SCALE_DEG);
         }
         self.in_sample = usize::MAX;
@@ -163,10 +222,11 @@ fn with_rows<R>(
 ) -> Option<R> {
     let settings = problem.decode(x);
     let result = simulate::simulate(&settings, &sim_options()).ok()?;
-    let checks = summary::limit_checks(&settings.passive.model());
-    let mut rows = Rows::new(&problem.config, &checks);
+    let checks = watched_limits(&settings.passive.model(), problem.floor);
+    let mut rows = Rows::new(&problem.config, &checks).with_floor_clearance(problem.floor);
     for s in &result.samples {
         rows.sample(
+            s.t,
             &s.q,
             &s.u,
             &s.actuator,
@@ -179,6 +239,19 @@ fn with_rows<R>(
         rows.locked(x[i], target, LOCKED_TOLERANCE);
     }
     finish(&result, rows)
+}
+
+/// The limits the rows watch: those of `passive`, and with a floor gap the
+/// toe's `toe <= 0` too (which the ground torque alone does not watch).
+fn watched_limits(passive: &passive::Passive, floor: Option<FloorClearance>) -> Vec<LimitCheck> {
+    let watched = match floor {
+        Some(_) => passive::Passive {
+            ground: None,
+            ..*passive
+        },
+        None => *passive,
+    };
+    summary::limit_checks(&watched)
 }
 
 /// The objective and rows of the point `x` of `problem`, by one simulation
@@ -202,4 +275,52 @@ pub fn simulated_groups(
     with_rows(problem, x, targets, |_, rows| {
         Some((rows.groups, rows.keys))
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::passive::Passive;
+
+    /// The toe row of one sample at time `t` with the toe at `q_toe` rad
+    /// (every other joint mid-range, no torque, standing force).
+    fn toe_row(floor: Option<FloorClearance>, t: f64, q_toe: f64) -> f64 {
+        let config = OptimizeSettings::default();
+        let checks = summary::limit_checks(&Passive::NONE);
+        let toe = checks
+            .iter()
+            .position(|c| c.joint == passive::TOE && c.kind == LimitKind::Hyperflexion)
+            .expect("the ground-off problem watches toe <= 0");
+        let mut rows = Rows::new(&config, &checks).with_floor_clearance(floor);
+        let q = [q_toe, 0.5, 1.0, 1.0];
+        rows.sample(t, &q, &[0.0; 4], &[0.0; 4], (0.0, 800.0));
+        // The joint rows come last in a sample, in `checks` order.
+        let first_joint = rows.values.len() - checks.len();
+        rows.values[first_joint + toe]
+    }
+
+    #[test]
+    fn floor_clearance_keeps_the_heel_off_the_floor() {
+        let floor = FloorClearance::DEFAULT;
+        let gap = floor.angle_deg.to_radians();
+        let late = 2.0 * floor.ramp;
+        // Without a gap, a heel on the floor (toe = 0) is inside the limit.
+        assert!(toe_row(None, late, 0.0) <= 0.0);
+        // With one, it is not, once the gap has grown ...
+        assert!(toe_row(Some(floor), late, 0.0) > 0.0);
+        assert!(toe_row(Some(floor), late, -0.5 * gap) > 0.0);
+        // ... while a heel the whole gap up is inside again.
+        assert!(toe_row(Some(floor), late, -1.01 * gap) <= 0.0);
+        // At the start the foot is flat, and the gap is zero.
+        assert_eq!(
+            toe_row(Some(floor), 0.0, 0.0),
+            toe_row(None, 0.0, 0.0),
+            "no gap at t = 0"
+        );
+        // It grows as t^2: at half the ramp, a quarter of the gap (the
+        // rows are in degrees).
+        let half = 0.5 * floor.ramp;
+        let shift = toe_row(Some(floor), half, -gap) - toe_row(None, half, -gap);
+        assert!((shift * ANGLE_SCALE_DEG - 0.25 * floor.angle_deg).abs() < 1e-12);
+    }
 }

@@ -6,6 +6,7 @@ use nalgebra::DVector;
 use serde::Serialize;
 
 use super::OptimizeSettings;
+use super::nlp::FloorClearance;
 use crate::settings::{CURVES, NODES, Settings};
 use crate::simulate::{self, Sample, SimOptions, SimResult};
 use crate::summary::{self, Summary};
@@ -31,6 +32,9 @@ pub struct Problem {
     scale: Vec<f64>,
     lower: Vec<f64>,
     upper: Vec<f64>,
+    /// A gap the heel keeps above the floor in this problem's rows (the
+    /// optimizer's search with the ground torque on), or `None`.
+    pub floor: Option<FloorClearance>,
 }
 
 /// Scale of a pose variable, degrees.
@@ -87,7 +91,15 @@ impl Problem {
             scale,
             lower,
             upper,
+            floor: None,
         }
+    }
+
+    /// The problem whose rows keep the heel `floor` above the floor
+    /// ([`FloorClearance`]; `None`: as the settings say).
+    pub fn with_floor_clearance(mut self, floor: Option<FloorClearance>) -> Self {
+        self.floor = floor;
+        self
     }
 
     pub fn dim(&self) -> usize {

@@ -203,10 +203,12 @@ impl<'a> Shooting<'a> {
         x: &DVector<f64>,
         piece: impl Fn(usize) -> &'p Piece,
     ) -> (Response, Rows<'_>) {
-        let mut rows = Rows::new(&self.problem.config, &self.checks);
+        let mut rows =
+            Rows::new(&self.problem.config, &self.checks).with_floor_clearance(self.problem.floor);
         for k in 0..self.pieces {
             for s in &piece(k).samples {
                 rows.sample(
+                    s.t,
                     &s.q,
                     &s.u,
                     &s.actuator,
