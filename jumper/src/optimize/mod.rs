@@ -36,6 +36,13 @@
 //! ranking of Takahama & Sakai (2006, 2010), `starts` starts and a
 //! refinement. Results and their limits: `NOTES.md`.
 //!
+//! With the ground torque on, the path and the shooting run on the problem
+//! with it off (its kink spoils their linear models), and the SQP's rows
+//! keep the heel a small gap above the floor after the first 20 ms
+//! ([`nlp::FloorClearance`]): a heel that grazes the floor meets its
+//! damper, and the unstable squat grows that into another jump. Every
+//! candidate is still judged by the real problem, ground torque on.
+//!
 //! The search space is scaled: a node is `T / T0_ext` of its joint, bounded
 //! by the envelope's peaks (`[-E T0_flex, E T0_ext]`; a candidate outside is
 //! clamped and the clamped distance added to its objective).
