@@ -281,7 +281,11 @@ fn solve_qp(
             }
         }
         let mut added = false;
-        for i in worst.into_values() {
+        // In row order: a HashMap's order changes from run to run, and the
+        // QP's rounding with it (an evaluation budget would not repeat).
+        let mut worst: Vec<usize> = worst.into_values().collect();
+        worst.sort_unstable();
+        for i in worst {
             let slack = step.slacks[options.row_group[i]];
             if !in_qp[i] && c[i] + lin[i] > slack + options.feasibility_tolerance {
                 in_qp[i] = true;
