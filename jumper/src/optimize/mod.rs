@@ -1125,10 +1125,15 @@ impl Optimizer {
             }
             // A start's share of what is left: a shooting start counts
             // more (it needs the time; see SHOOTING_WEIGHT) unless nodes
-            // are locked (task 9), where only the homotopy of the other
-            // starts has found feasible jumps.
+            // are locked (task 9), where the other starts (the homotopy)
+            // count more: there the shooting iterates stay far outside the
+            // constraints (violation about 200 for 5000 evaluations), and
+            // only the homotopy has reached feasible jumps. Task 9 at 10000
+            // evaluations, three finite-difference steps: none feasible
+            // with equal shares, one (0.124 m) with these.
             let weight = |j: usize| {
-                if shoots && j.is_multiple_of(2) && all_free {
+                let shooting_start = shoots && j.is_multiple_of(2);
+                if shooting_start == all_free {
                     SHOOTING_WEIGHT
                 } else {
                     1.0
