@@ -956,7 +956,7 @@ const TRACK_ITERATIONS: usize = 30;
 /// after 15000), so it gets most of the time (was 0.7).
 const SHOOTING_SHARE: f64 = 0.85;
 /// Weight of a shooting start in the split of the budget (the others 1),
-/// with every node free: the first shooting start is the one that reaches
+/// with every node free (with locked curves, of the other starts): the first shooting start is the one that reaches
 /// the collocation optimum's basin, so it gets 4 of the first two starts'
 /// 5 shares (24 s of 30; was 2 of 3). Not separately measured: with the
 /// other session-4 changes, none 0.2808 -> 0.2981 m in 30 s (loads 3 and
