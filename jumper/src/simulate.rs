@@ -327,7 +327,9 @@ impl Jumper {
 }
 
 /// The angles and the speeds of a state.
-#[inline]
+// Always inlined: as a call (which LLVM chose for the output samples) the
+// two vectors go through memory.
+#[inline(always)]
 fn split(y: &State) -> (Joints, Joints) {
     (
         y.fixed_rows::<NQ>(0).into_owned(),
@@ -518,10 +520,15 @@ impl Sample {
     /// The sample of state `y` at `t`: every number is the one of
     /// [`Jumper::evaluate`] and [`Model::points`] at `(t, y)`, bit for bit,
     /// from one evaluation of the generated terms.
+    // Inlined into the collecting loops, the sample is built in the vector's
+    // memory rather than copied there (a 320-byte memcpy each).
+    #[inline]
     pub fn at(jumper: &Jumper, t: f64, y: &State) -> Sample {
         let (q, u) = split(y);
-        let (terms, points) = jumper.model.state_terms_and_points(&q, &u);
-        let (actuator, passive, udot, force) = jumper.dynamics(t, &q, &u, &terms);
+        // Borrowed, not destructured: a move of the 400-byte tuple was a memcpy.
+        let terms_and_points = jumper.model.state_terms_and_points(&q, &u);
+        let (terms, points) = (&terms_and_points.0, &terms_and_points.1);
+        let (actuator, passive, udot, force) = jumper.dynamics(t, &q, &u, terms);
         Sample {
             t,
             q: q.into(),
@@ -533,7 +540,8 @@ impl Sample {
             normal_force: force.y,
             com: [terms.com.x, terms.com.y],
             com_velocity: [terms.com_velocity.x, terms.com_velocity.y],
-            points: points.map(|p| [p.x, p.y]),
+            // Indexed rather than `points.map`, which LLVM left as a call.
+            points: std::array::from_fn(|i| [points[i].x, points[i].y]),
         }
     }
 }
