@@ -266,6 +266,9 @@ impl Ligaments {
 
     /// Extension torques `[toe, ankle, knee, hip]`, N m (the toe entry is 0).
     /// The six exponentials go through one batched `exp_n`.
+    // Always inlined into the right-hand side and the samples (LLVM kept it a
+    // call): measured 1.5 % off the default simulation.
+    #[inline(always)]
     pub fn torque(&self, q: [f64; 4], u: [f64; 4]) -> [f64; 4] {
         let limits = self.limits();
         let mut exponents = [0.0; 6];
