@@ -14,7 +14,10 @@
 /// range (`|x| >= 2^20 * pi/2`, infinite or NaN), or some lane so close to a
 /// multiple of pi/2 that the first round cancels by more than 16 binary orders of
 /// magnitude and needs the second or third round.
-#[inline]
+///
+/// Always inlined: as a call, the angles and the results went through memory
+/// (about 20 moves a call).
+#[inline(always)]
 pub(crate) fn sin_cos_n<const N: usize>(x: [f64; N]) -> ([f64; N], [f64; N]) {
     use fdlibm::{INV_PIO2, MEDIUM_MAX, PIO2_1, PIO2_1T, TOINT};
 
