@@ -520,8 +520,8 @@ impl Sample {
     /// The sample of state `y` at `t`: every number is the one of
     /// [`Jumper::evaluate`] and [`Model::points`] at `(t, y)`, bit for bit,
     /// from one evaluation of the generated terms.
-    // Inlined into the collecting loops, the sample is built in the vector's
-    // memory rather than copied there (a 320-byte memcpy each).
+    // The hint measured 3 % on the default simulation (interleaved medians),
+    // though LLVM still emits the function out of line: code placement.
     #[inline]
     pub fn at(jumper: &Jumper, t: f64, y: &State) -> Sample {
         let (q, u) = split(y);
