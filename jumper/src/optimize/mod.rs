@@ -972,7 +972,7 @@ impl Optimizer {
     fn shoot(
         &self,
         ms: &shooting::Shooting,
-        path: &guess::Path,
+        path: Option<&guess::Path>,
         guessed: &Settings,
         stop: &mut dyn FnMut(usize) -> bool,
         accepted: &mut dyn FnMut(Settings, usize, f64, f64),
@@ -980,19 +980,13 @@ impl Optimizer {
         let p = &self.problem;
         let c = &p.config;
         let nodes = p.encode(guessed);
-        let model = crate::eom::Model::default();
-        let tf = p.base.controls.duration;
-        let Some(quintics) = guess::Quintics::new(&model, path, p.base.pose.q0(), tf) else {
+        let states = match path {
+            Some(path) => path_states(ms, path, &p.base),
+            None => simulated_states(ms, &ground_off(guessed)),
+        };
+        let Some(states) = states else {
             return (ms.encode(&nodes, &[]), 0);
         };
-        let bounds = ms.boundaries();
-        let states: Vec<crate::simulate::State> = bounds[1..bounds.len() - 1]
-            .iter()
-            .map(|&t| {
-                let s = quintics.state(t);
-                crate::simulate::State::from_fn(|i, _| if i < 4 { s.q[i] } else { s.u[i - 4] })
-            })
-            .collect();
         let x0 = ms.encode(&nodes, &states);
         let Some((row_group, row_key)) = ms.groups(&x0) else {
             return (x0, 1);
@@ -1184,7 +1178,81 @@ impl Optimizer {
                 .filter(|j| !c.free_curves.iter().any(|n| n == CURVES[*j]))
                 .collect();
             let mut start_settings = if c.guess { guessed } else { p.base.clone() };
-            if let Some(ms) = shooting {
+            let homotopy = !locked.is_empty() && c.guess && shooting.is_none();
+            if homotopy {
+                // Homotopy: every curve free, the locked nodes held by constraints.
+                let full_config = OptimizeSettings {
+                    free_curves: CURVES.iter().map(|s| s.to_string()).collect(),
+                    free_nodes: None,
+                    ..c.clone()
+                };
+                let full = Problem::new(&p.base, &full_config).with_floor_clearance(floor);
+                let x0 = full.encode(&start_settings);
+                let targets: Vec<(usize, f64)> = full
+                    .variables
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(i, v)| match *v {
+                        Variable::Node { curve, node } if locked.contains(&curve) => {
+                            Some((i, p.base.controls.curves()[curve][node] / full.scale(i)))
+                        }
+                        _ => None,
+                    })
+                    .collect();
+                evaluations += 1;
+                if let Some(groups) = nlp::simulated_groups(&full, &x0, &targets) {
+                    let f = |x: &DVector<f64>| nlp::simulated(&full, x, &targets);
+                    let options = sqp_options(&full, groups);
+                    let mut homotopy_deadline_hit = false;
+                    let e_start = evaluations;
+                    let r = sqp::minimize(
+                        &f,
+                        x0,
+                        &options,
+                        |e| {
+                            // Half of the start's budget for the homotopy.
+                            let t_half = t0 + 0.5 * (deadline - t0);
+                            let e_half = eval_deadline.map(|d| e0 + d.saturating_sub(e0) / 2);
+                            homotopy_deadline_hit = clock.elapsed() >= t_half
+                                || e_half.is_some_and(|h| e_start + e >= h);
+                            out_of_budget(e_start + e) || homotopy_deadline_hit
+                        },
+                        |it| {
+                            generation += 1;
+                            if it.accepted && it.iteration % 5 == 0 {
+                                progress(&Progress {
+                                    phase,
+                                    generation,
+                                    evaluations: e_start + it.evaluations,
+                                    seconds: clock.elapsed(),
+                                    budget_fraction: clock_fraction(
+                                        &clock,
+                                        e_start + it.evaluations,
+                                    ),
+                                    sigma: it.radius,
+                                    epsilon: it.penalty,
+                                    improved: false,
+                                    generation_height: -it.response.objective * nlp::HEIGHT_SCALE,
+                                    generation_violation: it.violation,
+                                    median_violation: it.violation,
+                                    best: &best,
+                                });
+                            }
+                        },
+                    );
+                    evaluations = e_start + r.evaluations;
+                    start_settings = full.decode(&r.x);
+                }
+            }
+            // With locked curves the homotopy's jump is shot too: the
+            // shooting form's rows are less curved than single shooting's,
+            // where the homotopy's SQP stalls (NOTES.md, session 5).
+            let shooting_stage = shooting.or(if homotopy {
+                shooting_form.as_ref()
+            } else {
+                None
+            });
+            if let Some(ms) = shooting_stage {
                 // Multiple shooting from the path's states and torques,
                 // then single shooting (below) from its nodes.
                 let e_start = evaluations;
@@ -1198,9 +1266,11 @@ impl Optimizer {
                 // grow along the unstable jump, and the last iterate's
                 // simulation may be several units outside (seen: 6).
                 let mut polish_from: Option<(f64, Settings)> = None;
+                // From the path's states, or after the homotopy from its
+                // jump's simulated states.
                 let (x, used) = self.shoot(
                     ms,
-                    &path,
+                    (!homotopy).then_some(&path),
                     &start_settings,
                     &mut |e| {
                         out_of_budget(e_start + e)
@@ -1248,69 +1318,6 @@ impl Optimizer {
                 );
                 evaluations += used;
                 start_settings = p.decode(&x);
-            }
-            if !locked.is_empty() && c.guess && shooting.is_none() {
-                // Homotopy: every curve free, the locked nodes held by constraints.
-                let full_config = OptimizeSettings {
-                    free_curves: CURVES.iter().map(|s| s.to_string()).collect(),
-                    free_nodes: None,
-                    ..c.clone()
-                };
-                let full = Problem::new(&p.base, &full_config).with_floor_clearance(floor);
-                let x0 = full.encode(&start_settings);
-                let targets: Vec<(usize, f64)> = full
-                    .variables
-                    .iter()
-                    .enumerate()
-                    .filter_map(|(i, v)| match *v {
-                        Variable::Node { curve, node } if locked.contains(&curve) => {
-                            Some((i, p.base.controls.curves()[curve][node] / full.scale(i)))
-                        }
-                        _ => None,
-                    })
-                    .collect();
-                evaluations += 1;
-                if let Some(groups) = nlp::simulated_groups(&full, &x0, &targets) {
-                    let f = |x: &DVector<f64>| nlp::simulated(&full, x, &targets);
-                    let options = sqp_options(&full, groups);
-                    let mut homotopy_deadline_hit = false;
-                    let e_start = evaluations;
-                    let r = sqp::minimize(
-                        &f,
-                        x0,
-                        &options,
-                        |e| {
-                            // Half of the start's budget for the homotopy.
-                            let t_half = t0 + 0.5 * (deadline - t0);
-                            homotopy_deadline_hit = clock.elapsed() >= t_half;
-                            out_of_budget(e_start + e) || homotopy_deadline_hit
-                        },
-                        |it| {
-                            generation += 1;
-                            if it.accepted && it.iteration % 5 == 0 {
-                                progress(&Progress {
-                                    phase,
-                                    generation,
-                                    evaluations: e_start + it.evaluations,
-                                    seconds: clock.elapsed(),
-                                    budget_fraction: clock_fraction(
-                                        &clock,
-                                        e_start + it.evaluations,
-                                    ),
-                                    sigma: it.radius,
-                                    epsilon: it.penalty,
-                                    improved: false,
-                                    generation_height: -it.response.objective * nlp::HEIGHT_SCALE,
-                                    generation_violation: it.violation,
-                                    median_violation: it.violation,
-                                    best: &best,
-                                });
-                            }
-                        },
-                    );
-                    evaluations = e_start + r.evaluations;
-                    start_settings = full.decode(&r.x);
-                }
             }
             // The local method on the free numbers.
             let x0 = p.encode(&start_settings);
@@ -1428,6 +1435,50 @@ fn raise_feasible(best_height: &mut f64, a: &Assessment) {
     if a.feasible() && (best_height.is_nan() || a.height > *best_height) {
         *best_height = a.height;
     }
+}
+
+/// The path's states at the inner piece boundaries of `ms`.
+fn path_states(
+    ms: &shooting::Shooting,
+    path: &guess::Path,
+    base: &Settings,
+) -> Option<Vec<crate::simulate::State>> {
+    let model = crate::eom::Model::default();
+    let tf = base.controls.duration;
+    let quintics = guess::Quintics::new(&model, path, base.pose.q0(), tf)?;
+    let bounds = ms.boundaries();
+    Some(
+        bounds[1..bounds.len() - 1]
+            .iter()
+            .map(|&t| {
+                let s = quintics.state(t);
+                crate::simulate::State::from_fn(|i, _| if i < 4 { s.q[i] } else { s.u[i - 4] })
+            })
+            .collect(),
+    )
+}
+
+/// The simulated states of `settings` at the inner piece boundaries of
+/// `ms` (the output samples nearest them: the boundaries are on the 1 ms
+/// output grid).
+fn simulated_states(
+    ms: &shooting::Shooting,
+    settings: &Settings,
+) -> Option<Vec<crate::simulate::State>> {
+    let result = crate::simulate::simulate(settings, &problem::sim_options()).ok()?;
+    let bounds = ms.boundaries();
+    bounds[1..bounds.len() - 1]
+        .iter()
+        .map(|&t| {
+            let s = result
+                .samples
+                .iter()
+                .min_by(|a, b| (a.t - t).abs().total_cmp(&(b.t - t).abs()))?;
+            Some(crate::simulate::State::from_fn(|i, _| {
+                if i < 4 { s.q[i] } else { s.u[i - 4] }
+            }))
+        })
+        .collect()
 }
 
 /// `settings` with the ground torque off.
