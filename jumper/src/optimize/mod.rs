@@ -966,7 +966,8 @@ const SHOOTING_WEIGHT: f64 = 4.0;
 impl Optimizer {
     /// The multiple-shooting stage of a start: the SQP on the free nodes
     /// and the states at the piece boundaries ([`shooting`]), from the
-    /// path's torques `guessed` and the path's states. `accepted(settings,
+    /// nodes of `guessed` and the states of `path` (`None`: of the
+    /// simulation of `guessed`). `accepted(settings,
     /// evaluations, radius, penalty)` is told every accepted iteration.
     /// Returns the final point and the evaluations used.
     fn shoot(
@@ -1253,8 +1254,9 @@ impl Optimizer {
                 None
             });
             if let Some(ms) = shooting_stage {
-                // Multiple shooting from the path's states and torques,
-                // then single shooting (below) from its nodes.
+                // Multiple shooting from the path's (or the homotopy jump's)
+                // states and torques, then single shooting (below) from its
+                // nodes.
                 let e_start = evaluations;
                 let ms_deadline = t0 + SHOOTING_SHARE * (deadline - t0);
                 let ms_eval_deadline = eval_deadline.map(|d| {
