@@ -1439,6 +1439,11 @@ fn raise_feasible(best_height: &mut f64, a: &Assessment) {
     }
 }
 
+/// The state `(q, u)` of angles and speeds.
+fn stacked_state(q: [f64; 4], u: [f64; 4]) -> crate::simulate::State {
+    crate::simulate::State::from_fn(|i, _| if i < 4 { q[i] } else { u[i - 4] })
+}
+
 /// The path's states at the inner piece boundaries of `ms`.
 fn path_states(
     ms: &shooting::Shooting,
@@ -1454,7 +1459,7 @@ fn path_states(
             .iter()
             .map(|&t| {
                 let s = quintics.state(t);
-                crate::simulate::State::from_fn(|i, _| if i < 4 { s.q[i] } else { s.u[i - 4] })
+                stacked_state(s.q.into(), s.u.into())
             })
             .collect(),
     )
@@ -1476,9 +1481,7 @@ fn simulated_states(
                 .samples
                 .iter()
                 .min_by(|a, b| (a.t - t).abs().total_cmp(&(b.t - t).abs()))?;
-            Some(crate::simulate::State::from_fn(|i, _| {
-                if i < 4 { s.q[i] } else { s.u[i - 4] }
-            }))
+            Some(stacked_state(s.q, s.u))
         })
         .collect()
 }
