@@ -29,7 +29,7 @@ pub use error::{FailureKind, SolveError};
 pub use ivp::{Method, solve, solve_ivp};
 pub use options::{Atol, Options};
 pub use problem::OdeProblem;
-pub use radau::{Radau5, RadauConfig};
+pub use radau::{Radau5, RadauConfig, RecordedStep};
 pub use solution::{DenseSegment, Direction, Event, EventHit, Output, Solution, Status};
 pub use stats::Stats;
 pub use stepper::Stepper;

@@ -41,6 +41,8 @@
 // The coefficients are given to radau5.f's 20 digits, more than f64 holds.
 #![allow(clippy::excessive_precision)]
 
+use std::sync::Arc;
+
 use nalgebra::allocator::Allocator;
 use nalgebra::{DefaultAllocator, Dim, OMatrix, OVector, U1};
 
@@ -181,6 +183,35 @@ pub struct RadauConfig {
     /// rounding. 0 (the default) is off; otherwise 2 m1 <= n, and
     /// f_i(t0, y0) = y_(m1+i) for i < m1 is checked at t0 (only there).
     pub m1: usize,
+    /// Record every accepted step ([`Radau5::recorded_steps`]) so that a
+    /// later run can repeat the same arithmetic (`replay`).
+    pub record: bool,
+    /// Replay mode, for internal numerical differentiation (Bock 1981;
+    /// Hairer, Norsett & Wanner I, sec. II.6): take exactly these steps,
+    /// with the same Newton iteration counts and the same Jacobian and
+    /// factorisation points, no error test and no step-size control. The
+    /// result is then a smooth function of the initial state and of the
+    /// right-hand side's parameters (the adaptive choices are what makes a
+    /// finite difference of two adaptive runs noisy), and replaying the
+    /// recorded run itself repeats it to the bit. The steps must come from a
+    /// run over the same span.
+    pub replay: Option<Arc<[RecordedStep]>>,
+}
+
+/// One accepted step of a recorded run ([`RadauConfig::record`]): what
+/// [`RadauConfig::replay`] needs to repeat its arithmetic.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RecordedStep {
+    /// The step size.
+    pub h: f64,
+    /// Newton iterations of the accepted attempt.
+    pub newton_iterations: u32,
+    /// The Jacobian was evaluated at the step's start, with this step size
+    /// in its finite-difference increments (`None`: the previous one kept).
+    pub jacobian_h: Option<f64>,
+    /// The Newton matrices were factorised for this step's h (otherwise the
+    /// previous step's are reused: same h).
+    pub factorized: bool,
 }
 
 impl Default for RadauConfig {
@@ -200,6 +231,8 @@ impl Default for RadauConfig {
             default_h0: 1e-6,
             fixed_step: None,
             m1: 0,
+            record: false,
+            replay: None,
         }
     }
 }
@@ -281,6 +314,12 @@ where
     /// RADAU5's NSTEP: all computed steps.
     nstep: usize,
     max_steps: usize,
+    /// The accepted steps so far ([`RadauConfig::record`]), and what the
+    /// current step has done toward its record: the step size of a
+    /// Jacobian evaluated at its start, and whether it factorised.
+    recorded: Vec<RecordedStep>,
+    step_jacobian_h: Option<f64>,
+    step_factorized: bool,
 }
 
 impl<D: Dim> Radau5<D>
@@ -324,6 +363,16 @@ where
             && !(hf.is_finite() && hf > 0.0)
         {
             return Err(FailureKind::InvalidInput("fixed step must be positive"));
+        }
+        if let Some(steps) = &config.replay
+            && (steps.is_empty()
+                || steps
+                    .iter()
+                    .any(|s| !(s.h.is_finite() && s.h * (t_end - t0) > 0.0)))
+        {
+            return Err(FailureKind::InvalidInput(
+                "replay: the recorded steps are empty or do not point toward t_end",
+            ));
         }
         if 2 * config.m1 > y0.len() {
             return Err(FailureKind::InvalidInput(
@@ -416,6 +465,9 @@ where
             nrejct: 0,
             nstep: 0,
             max_steps: options.max_steps,
+            recorded: Vec::new(),
+            step_jacobian_h: None,
+            step_factorized: false,
             config,
         };
         s.update_scale();
@@ -447,6 +499,26 @@ where
         &self.config
     }
 
+    /// The accepted steps so far, when [`RadauConfig::record`] is on
+    /// (empty otherwise): the input of [`RadauConfig::replay`].
+    pub fn recorded_steps(&self) -> &[RecordedStep] {
+        &self.recorded
+    }
+
+    /// Notes an accepted step of `newton_iterations` for the record.
+    fn record_step(&mut self, newton_iterations: usize) {
+        if self.config.record {
+            self.recorded.push(RecordedStep {
+                h: self.h,
+                newton_iterations: newton_iterations as u32,
+                jacobian_h: self.step_jacobian_h,
+                factorized: self.step_factorized,
+            });
+        }
+        self.step_jacobian_h = None;
+        self.step_factorized = false;
+    }
+
     /// scal_i = atol'_i + rtol' |y_i|.
     fn update_scale(&mut self) {
         for i in 0..self.y.len() {
@@ -476,11 +548,13 @@ where
             self.stats.rhs_evals += evals;
         }
         self.caljac = true;
+        self.step_jacobian_h = Some(self.h);
     }
 
     /// Label 20: the Newton matrices for the current h (8.17-8.18). Returns false
     /// if either is singular.
     fn factorize(&mut self) -> bool {
+        self.step_factorized = true;
         self.newton.factorize(self.h)
     }
 
@@ -597,22 +671,79 @@ where
                 }
             }
             dynold = dyno.max(self.config.uround);
-            // W += increment, Z = T W.
-            for i in 0..self.y.len() {
-                let f1 = self.w1[i] + self.z1[i];
-                let f2 = self.w2[i] + self.z2[i];
-                let f3 = self.w3[i] + self.z3[i];
-                self.w1[i] = f1;
-                self.w2[i] = f2;
-                self.w3[i] = f3;
-                self.z1[i] = T11 * f1 + T12 * f2 + T13 * f3;
-                self.z2[i] = T21 * f1 + T22 * f2 + T23 * f3;
-                self.z3[i] = T31 * f1 + f2;
-            }
+            self.apply_increment();
             if self.faccon * dyno <= self.fnewt {
                 return NewtonOutcome::Converged(newt);
             }
         }
+    }
+
+    /// W += the increment in z1..z3, then Z = T W.
+    #[inline(always)]
+    fn apply_increment(&mut self) {
+        for i in 0..self.y.len() {
+            let f1 = self.w1[i] + self.z1[i];
+            let f2 = self.w2[i] + self.z2[i];
+            let f3 = self.w3[i] + self.z3[i];
+            self.w1[i] = f1;
+            self.w2[i] = f2;
+            self.w3[i] = f3;
+            self.z1[i] = T11 * f1 + T12 * f2 + T13 * f3;
+            self.z2[i] = T21 * f1 + T22 * f2 + T23 * f3;
+            self.z3[i] = T31 * f1 + f2;
+        }
+    }
+
+    /// One step of replay mode ([`RadauConfig::replay`]): the recorded
+    /// step's Jacobian, factorisation and Newton iterations, accepted as is.
+    fn replay_step<P: OdeProblem<D>>(
+        &mut self,
+        problem: &mut P,
+        steps: &[RecordedStep],
+    ) -> Result<(), FailureKind> {
+        let k = self.stats.accepted_steps;
+        let Some(step) = steps.get(k).copied() else {
+            return Err(FailureKind::InvalidInput(
+                "replay: the recorded steps end before t_end",
+            ));
+        };
+        self.last = k + 1 == steps.len();
+        if let Some(h) = step.jacobian_h {
+            self.h = h;
+            self.compute_jacobian(problem);
+        }
+        self.h = step.h;
+        if step.factorized || step.jacobian_h.is_some() {
+            if !self.factorize() {
+                return Err(FailureKind::SingularMatrix);
+            }
+            self.stats.lu_decompositions += 1;
+        }
+        self.nstep += 1;
+        self.starting_values();
+        for _ in 0..step.newton_iterations {
+            self.stage_rhs(problem);
+            self.newton_increment();
+            self.stats.newton_iterations += 1;
+            self.apply_increment();
+        }
+        if !all_finite(&self.z3) {
+            return Err(FailureKind::NonFinite);
+        }
+        self.record_step(step.newton_iterations as usize);
+        self.first = false;
+        self.stats.accepted_steps += 1;
+        self.advance();
+        if self.last {
+            self.finished = true;
+            return Ok(());
+        }
+        problem.rhs(self.t, &self.y, &mut self.f0);
+        self.stats.rhs_evals += 1;
+        if !all_finite(&self.f0) {
+            return Err(FailureKind::NonFinite);
+        }
+        Ok(())
     }
 
     /// The filtered error estimate (radau5.f ESTRAD, IJOB = 1), scaled RMS norm.
@@ -725,6 +856,7 @@ where
             }
         };
         if self.config.fixed_step.is_some() {
+            self.record_step(newt);
             return self.accept_fixed(problem);
         }
         let err = self.error_estimate(problem);
@@ -784,6 +916,7 @@ where
             self.h_acc = self.h;
             self.err_acc = ERRACC_FLOOR.max(err);
         }
+        self.record_step(newt);
         self.advance();
         self.caljac = false;
         if self.last {
@@ -867,6 +1000,9 @@ where
             return Err(FailureKind::InvalidInput(
                 "step called after reaching t_end",
             ));
+        }
+        if let Some(steps) = self.config.replay.clone() {
+            return self.replay_step(problem, &steps);
         }
         loop {
             if self.entry == Entry::Jacobian {

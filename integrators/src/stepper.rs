@@ -34,3 +34,35 @@ where
         None
     }
 }
+
+/// A borrowed stepper steps too, so a caller can read it after the driver
+/// is done (e.g. [`crate::Radau5::recorded_steps`]).
+impl<D: Dim, S: Stepper<D>> Stepper<D> for &mut S
+where
+    DefaultAllocator: Allocator<D> + Allocator<D, D>,
+{
+    fn step<P: OdeProblem<D>>(&mut self, problem: &mut P) -> Result<(), FailureKind> {
+        (**self).step(problem)
+    }
+    fn t(&self) -> f64 {
+        (**self).t()
+    }
+    fn t_prev(&self) -> f64 {
+        (**self).t_prev()
+    }
+    fn y(&self) -> &OVector<f64, D> {
+        (**self).y()
+    }
+    fn dense_into(&self, t: f64, out: &mut OVector<f64, D>) {
+        (**self).dense_into(t, out)
+    }
+    fn dense_segment(&self) -> DenseSegment<D> {
+        (**self).dense_segment()
+    }
+    fn stats(&self) -> &Stats {
+        (**self).stats()
+    }
+    fn t_end(&self) -> Option<f64> {
+        (**self).t_end()
+    }
+}
