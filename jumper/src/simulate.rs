@@ -24,10 +24,11 @@
 use std::cell::Cell;
 use std::fmt;
 use std::io::{self, Write};
+use std::sync::Arc;
 
 use integrators::{
     Atol, Direction, Event, FailureKind, Method, OdeProblem, Options, Output, Radau5, RadauConfig,
-    Solution, Stats, solve_ivp,
+    RecordedStep, Solution, Stats, solve_ivp,
 };
 use nalgebra::{Const, SMatrix, SVector, Vector2};
 use serde::Serialize;
@@ -136,7 +137,16 @@ pub struct SimOptions {
     /// at the final time.
     pub output_step: f64,
     pub max_steps: usize,
+    /// Record Radau's steps ([`SimResult::steps`]) for a later replay.
+    pub record_steps: bool,
+    /// Take exactly these recorded steps of Radau ([`RadauConfig::replay`];
+    /// Radau only): finite differences of replayed simulations are smooth
+    /// derivatives (the optimizer's internal numerical differentiation).
+    pub replay: Option<StepRecord>,
 }
+
+/// Radau's accepted steps of one simulation, to replay it.
+pub type StepRecord = Arc<[RecordedStep]>;
 
 impl Default for SimOptions {
     fn default() -> Self {
@@ -146,6 +156,8 @@ impl Default for SimOptions {
             atol: DEFAULT_ATOL,
             output_step: DEFAULT_OUTPUT_STEP,
             max_steps: DEFAULT_MAX_STEPS,
+            record_steps: false,
+            replay: None,
         }
     }
 }
@@ -582,6 +594,8 @@ pub struct SimResult {
     pub samples: Vec<Sample>,
     pub summary: Summary,
     pub stats: IntegratorStats,
+    /// Radau's steps, with [`SimOptions::record_steps`].
+    pub steps: Option<StepRecord>,
 }
 
 /// Where a non-finite torque came from.
@@ -685,6 +699,13 @@ fn check_options(options: &SimOptions, duration: f64) -> Result<(), SimError> {
     if options.max_steps == 0 {
         return bad("max_steps must be positive".into());
     }
+    if options.integrator != Integrator::Radau && (options.replay.is_some() || options.record_steps)
+    {
+        return bad(format!(
+            "recording and replaying steps needs Radau, not {}",
+            options.integrator
+        ));
+    }
     Ok(())
 }
 
@@ -714,12 +735,21 @@ fn integrator_options(jumper: &Jumper, options: &SimOptions) -> Options {
 
 /// Radau's configuration for the jumper: Jacobian reuse for its
 /// finite-differenced Jacobian, and the second-order structure (`q' = u`).
-fn radau_config() -> RadauConfig {
+fn radau_config(options: &SimOptions) -> RadauConfig {
     RadauConfig {
         jacobian_reuse_theta: RADAU_JACOBIAN_REUSE_THETA,
         m1: NQ,
+        record: options.record_steps,
+        replay: options.replay.clone(),
         ..RadauConfig::default()
     }
+}
+
+/// The recorded steps of `stepper`, if `options` asked for them.
+fn recorded(stepper: &Radau5<Const<NY>>, options: &SimOptions) -> Option<StepRecord> {
+    options
+        .record_steps
+        .then(|| Arc::from(stepper.recorded_steps()))
 }
 
 /// The output times: 0, step, 2 step, ... and always the final time.
@@ -765,11 +795,16 @@ pub fn simulate_jumper(jumper: &Jumper, options: &SimOptions) -> Result<SimResul
     let integrator_options = integrator_options(jumper, options);
     let mut ode = JumperOde::recording(jumper, &last_rhs);
     let output = Output::Times(output_times(duration, options.output_step));
+    let mut steps = None;
     let outcome = match options.integrator {
         Integrator::Radau => {
-            let config = radau_config();
+            let config = radau_config(options);
             match Radau5::with_config(&mut ode, 0.0, y0, duration, &integrator_options, config) {
-                Ok(stepper) => integrators::solve(stepper, &mut ode, output, &mut events),
+                Ok(mut stepper) => {
+                    let outcome = integrators::solve(&mut stepper, &mut ode, output, &mut events);
+                    steps = recorded(&stepper, options);
+                    outcome
+                }
                 Err(kind) => {
                     return Err(SimError::new(
                         SimErrorKind::InvalidOptions(kind.to_string()),
@@ -791,9 +826,9 @@ pub fn simulate_jumper(jumper: &Jumper, options: &SimOptions) -> Result<SimResul
     };
     drop(events);
     match outcome {
-        Ok(solution) => Ok(result_of(jumper, options, &limits, &solution)),
+        Ok(solution) => Ok(result_of(jumper, options, &limits, &solution, steps)),
         Err(failure) => {
-            let partial = result_of(jumper, options, &limits, &failure.partial);
+            let partial = result_of(jumper, options, &limits, &failure.partial, None);
             let kind = match (failure.kind, ode.nonfinite) {
                 (FailureKind::NonFinite | FailureKind::StepSizeTooSmall { .. }, Some(n)) => {
                     SimErrorKind::NonFiniteTorque(n)
@@ -815,14 +850,15 @@ pub fn simulate_jumper(jumper: &Jumper, options: &SimOptions) -> Result<SimResul
 /// simulation, with the integrator and tolerances of `options` (Radau, BDF
 /// or Dormand-Prince as in [`simulate_jumper`]) and no events. The
 /// multiple-shooting optimizer ([`crate::optimize::shooting`]) integrates
-/// the jump in such pieces. `None` when the integration fails.
+/// the jump in such pieces. `None` when the integration fails; the steps
+/// with [`SimOptions::record_steps`].
 pub fn simulate_span(
     jumper: &Jumper,
     (t0, y0): (f64, State),
     t1: f64,
     times: &[f64],
     options: &SimOptions,
-) -> Option<(Vec<Sample>, State)> {
+) -> Option<(Vec<Sample>, State, Option<StepRecord>)> {
     let integrator_options = integrator_options(jumper, options);
     let mut ode = JumperOde::new(jumper);
     let mut all = times.to_vec();
@@ -832,12 +868,15 @@ pub fn simulate_span(
     let expected = all.len();
     let output = Output::Times(all);
     let mut events: [Event<Const<NY>>; 0] = [];
+    let mut steps = None;
     let solution = match options.integrator {
         Integrator::Radau => {
-            let config = radau_config();
-            let stepper =
+            let config = radau_config(options);
+            let mut stepper =
                 Radau5::with_config(&mut ode, t0, y0, t1, &integrator_options, config).ok()?;
-            integrators::solve(stepper, &mut ode, output, &mut events).ok()?
+            let solution = integrators::solve(&mut stepper, &mut ode, output, &mut events).ok()?;
+            steps = recorded(&stepper, options);
+            solution
         }
         other => solve_ivp(
             other.method(),
@@ -860,7 +899,7 @@ pub fn simulate_span(
         .zip(&solution.y)
         .map(|(&t, y)| Sample::at(jumper, t, y))
         .collect();
-    Some((samples, end))
+    Some((samples, end, steps))
 }
 
 /// Samples and summary of a (possibly partial) solution.
@@ -869,6 +908,7 @@ fn result_of(
     options: &SimOptions,
     limits: &[summary::LimitCheck],
     solution: &Solution<Const<NY>>,
+    steps: Option<StepRecord>,
 ) -> SimResult {
     let samples: Vec<Sample> = solution
         .t
@@ -882,6 +922,7 @@ fn result_of(
         samples,
         summary,
         stats: IntegratorStats::new(options, &solution.stats),
+        steps,
     }
 }
 

@@ -125,6 +125,18 @@ fn a_two_node_problem_reaches_the_grid_optimum_by_sqp() {
 }
 
 #[test]
+fn a_two_node_problem_reaches_the_grid_optimum_by_sqp_with_replayed_steps() {
+    let (base, config) = two_node_problem();
+    two_node_check(
+        &base,
+        OptimizeSettings {
+            replay_steps: true,
+            ..config
+        },
+    );
+}
+
+#[test]
 fn a_two_node_problem_reaches_the_grid_optimum_by_cmaes() {
     let (base, config) = two_node_problem();
     two_node_check(

@@ -10,6 +10,7 @@ use jumper::optimize::shooting::{DEFECT_TOLERANCE, Shooting};
 use jumper::optimize::{OptimizeSettings, Problem, nlp};
 use jumper::settings::Settings;
 use jumper::simulate::{State, simulate};
+use nalgebra::DVector;
 
 /// Samples of a 0.5 s jump at the 1 ms output step.
 const SAMPLES: usize = 501;
@@ -126,7 +127,43 @@ fn structured_derivatives_equal_whole_forward_differences() {
     let r = ms.evaluate(&x).expect("evaluates");
     let (_, upper) = ms.bounds();
     let h = 1e-6;
-    let (g, jac) = ms.derivatives(&x, &r, h, &upper).expect("derivatives");
+    let (g, jac) = ms
+        .derivatives(&x, &r, h, &upper, false)
+        .expect("derivatives");
+    // Replayed pieces (internal numerical differentiation) give the same
+    // derivatives up to the adaptive runs' step-size noise; where the two
+    // differ most, the replayed one is the one that agrees with a central
+    // difference of a step (1e-3) large enough to drown that noise.
+    let (g_replay, jac_replay) = ms.derivatives(&x, &r, h, &upper, true).expect("replayed");
+    let close = |a: f64, b: f64, tol: f64| (a - b).abs() <= tol * (1.0 + b.abs());
+    assert!(g_replay.iter().zip(&g).all(|(a, b)| close(*a, *b, 1e-2)));
+    assert!(
+        jac_replay
+            .iter()
+            .zip(&jac)
+            .all(|(a, b)| close(*a, *b, 1e-2))
+    );
+    let (_, worst) = jac_replay
+        .iter()
+        .zip(&jac)
+        .map(|(a, b)| (a - b).abs() / (1.0 + b.abs()))
+        .enumerate()
+        .fold((0.0, 0), |m, (k, d)| if d > m.0 { (d, k) } else { m });
+    let (i, j) = (worst % jac.nrows(), worst / jac.nrows());
+    let central = {
+        let hc = 1e-3;
+        let (mut xp, mut xm) = (x.clone(), x.clone());
+        xp[j] += hc;
+        xm[j] -= hc;
+        let row = |x: &DVector<f64>| ms.evaluate(x).expect("evaluates").constraints[i];
+        (row(&xp) - row(&xm)) / (2.0 * hc)
+    };
+    println!(
+        "row {i} column {j}: replayed {}, adaptive {}, central {central}",
+        jac_replay[(i, j)],
+        jac[(i, j)]
+    );
+    assert!(close(jac_replay[(i, j)], central, 1e-3));
     for j in 0..ms.dim() {
         let mut xp = x.clone();
         xp[j] += h;

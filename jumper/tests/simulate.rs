@@ -477,3 +477,62 @@ fn spd_solve_agrees_with_nalgebra_and_rejects_indefinite_matrices() {
     assert_eq!(solve_spd(&nan, &b), None);
     assert_eq!(solve_spd(&Matrix4::zeros(), &b), None);
 }
+
+/// Internal numerical differentiation (what the optimizer's derivatives
+/// use): replaying a simulation's recorded Radau steps repeats it to the
+/// bit, and replayed runs are a smooth function of a node, so their
+/// forward differences agree with the derivative of tight adaptive runs at
+/// any difference step, down to where rounding takes over.
+#[test]
+fn replayed_simulations_repeat_and_differentiate_smoothly() {
+    let settings = push_off(true, true);
+    let recording = SimOptions {
+        record_steps: true,
+        ..SimOptions::default()
+    };
+    let nominal = simulate(&settings, &recording).unwrap();
+    let replay = SimOptions {
+        replay: nominal.steps.clone(),
+        ..SimOptions::default()
+    };
+    assert!(replay.replay.as_ref().is_some_and(|s| s.len() > 50));
+    let again = simulate(&settings, &replay).unwrap();
+    assert_eq!(again.summary, nominal.summary);
+    assert_eq!(again.samples, nominal.samples);
+
+    // d F_N(tf) / d (knee node 5), N per N m: the optimizer's most
+    // sensitive row (the squat is unstable).
+    let moved = |d: f64| {
+        let mut s = settings.clone();
+        s.controls.knee[5] += d;
+        s
+    };
+    let force = |s: &Settings, o: &SimOptions| simulate(s, o).unwrap().summary.final_normal_force;
+    let tight = tight(Integrator::Radau);
+    let d = 1e-3;
+    let reference = (force(&moved(d), &tight) - force(&moved(-d), &tight)) / (2.0 * d);
+    let f0 = nominal.summary.final_normal_force;
+    for step in [1e-4, 1e-6] {
+        let replayed = (force(&moved(step), &replay) - f0) / step;
+        println!("step {step:e}: reference {reference:.6}, replayed {replayed:.6}");
+        assert!(
+            (replayed - reference).abs() <= 1e-3 * reference.abs(),
+            "step {step}: replayed {replayed}, reference {reference}"
+        );
+    }
+    // No jumps along a line of small moves: the largest second difference
+    // of F_N(tf) over 40 moves of 1e-5 N m. Measured: 4.2e-8 N replayed;
+    // 1.7e-4 N adaptive, where the step sequence changes along the line.
+    let second_difference = |o: &SimOptions| {
+        let f: Vec<f64> = (0..40).map(|k| force(&moved(k as f64 * 1e-5), o)).collect();
+        f.windows(3)
+            .map(|w| (w[2] - 2.0 * w[1] + w[0]).abs())
+            .fold(0.0, f64::max)
+    };
+    let replayed = second_difference(&replay);
+    println!(
+        "largest second difference: replayed {replayed:e} N, adaptive {:e} N",
+        second_difference(&SimOptions::default())
+    );
+    assert!(replayed < 1e-6, "replayed second difference {replayed} N");
+}

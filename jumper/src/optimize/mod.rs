@@ -158,6 +158,13 @@ pub struct OptimizeSettings {
     /// 50 ms each over 0.5 s; 0: off, the guess is fitted by single
     /// shooting instead). Not with a free pose or duration.
     pub shooting_pieces: usize,
+    /// Internal numerical differentiation (default false): the SQP's
+    /// finite differences and trial points replay the Radau steps of a
+    /// recording run at the current point ([`nlp::Replayed`],
+    /// `Shooting::derivatives`), so they are free of the integrator's
+    /// step-size noise. Off by default: it did not raise the 30 s results
+    /// (NOTES.md, session 6).
+    pub replay_steps: bool,
 }
 
 /// The optimization method.
@@ -201,6 +208,7 @@ impl Default for OptimizeSettings {
             fd_step: 1e-6,
             guess: true,
             shooting_pieces: shooting::PIECES,
+            replay_steps: false,
         }
     }
 }
@@ -942,6 +950,31 @@ fn sqp_stop(stop: sqp::SqpStop) -> StopReason {
     }
 }
 
+/// The SQP on [`nlp::simulated`] of `problem` (holding `targets`); with
+/// `replay_steps`, derivatives and trial points by internal numerical
+/// differentiation ([`nlp::Replayed`]; one simulation more per derivative
+/// than plain forward differences).
+fn minimize_simulated(
+    problem: &Problem,
+    targets: &nlp::Targets,
+    x0: DVector<f64>,
+    options: &sqp::SqpOptions,
+    stop: impl FnMut(usize) -> bool,
+    progress: impl FnMut(&sqp::Iteration),
+) -> sqp::SqpResult {
+    let f = |x: &DVector<f64>| nlp::simulated(problem, x, targets);
+    if !problem.config.replay_steps {
+        return sqp::minimize(&f, x0, options, stop, progress);
+    }
+    let replayed = nlp::Replayed::new(problem, targets);
+    let derivatives = sqp::Derivatives {
+        evaluate: |x: &DVector<f64>, _: &sqp::Response| replayed.derivatives(x, options),
+        near: |x: &DVector<f64>| replayed.near(x),
+        cost: x0.len() + 1,
+    };
+    sqp::minimize_with(&f, &derivatives, x0, options, stop, progress)
+}
+
 /// Iterations of the path problem of a guess (each a few milliseconds).
 const PATH_ITERATIONS: usize = 150;
 /// Most starts of the SQP method when time is left after `starts`.
@@ -1010,7 +1043,11 @@ impl Optimizer {
         };
         let f = |x: &DVector<f64>| ms.evaluate(x);
         let derivatives = sqp::Derivatives {
-            evaluate: |x: &DVector<f64>, r: &sqp::Response| ms.derivatives(x, r, c.fd_step, &upper),
+            evaluate: |x: &DVector<f64>, r: &sqp::Response| {
+                ms.derivatives(x, r, c.fd_step, &upper, c.replay_steps)
+                    .map(|(g, j)| (g, j, None))
+            },
+            near: f,
             cost: ms.derivative_cost(),
         };
         let r = sqp::minimize_with(&f, &derivatives, x0, &options, stop, |it| {
@@ -1202,12 +1239,12 @@ impl Optimizer {
                     .collect();
                 evaluations += 1;
                 if let Some(groups) = nlp::simulated_groups(&full, &x0, &targets) {
-                    let f = |x: &DVector<f64>| nlp::simulated(&full, x, &targets);
                     let options = sqp_options(&full, groups);
                     let mut homotopy_deadline_hit = false;
                     let e_start = evaluations;
-                    let r = sqp::minimize(
-                        &f,
+                    let r = minimize_simulated(
+                        &full,
+                        &targets,
                         x0,
                         &options,
                         |e| {
@@ -1327,11 +1364,11 @@ impl Optimizer {
             let Some(groups) = nlp::simulated_groups(&local, &x0, &[]) else {
                 continue;
             };
-            let f = |x: &DVector<f64>| nlp::simulated(&local, x, &[]);
             let options = sqp_options(&local, groups);
             let e_start = evaluations;
-            let r = sqp::minimize(
-                &f,
+            let r = minimize_simulated(
+                &local,
+                &[],
                 x0,
                 &options,
                 |e| out_of_budget(e_start + e),

@@ -7,14 +7,16 @@
 //! at `MARGIN` times the tolerance, so that a converged point is feasible
 //! with room for the part of the constraint between samples.
 
+use std::sync::Mutex;
+
 use nalgebra::DVector;
 
 use super::OptimizeSettings;
 use super::problem::{Problem, sim_options};
-use super::sqp::Response;
+use super::sqp::{self, Linearization, Response, SqpOptions};
 use crate::passive;
 use crate::settings::CURVES;
-use crate::simulate;
+use crate::simulate::{self, SimOptions, StepRecord};
 use crate::summary::{self, LimitCheck, LimitKind};
 
 /// Constraint groups (the SQP's penalty takes the largest row of each).
@@ -218,10 +220,11 @@ fn with_rows<R>(
     problem: &Problem,
     x: &DVector<f64>,
     targets: &Targets,
+    options: &SimOptions,
     finish: impl FnOnce(&simulate::SimResult, Rows<'_>) -> Option<R>,
 ) -> Option<R> {
     let settings = problem.decode(x);
-    let result = simulate::simulate(&settings, &sim_options()).ok()?;
+    let result = simulate::simulate(&settings, options).ok()?;
     let checks = watched_limits(&settings.passive.model(), problem.floor);
     let mut rows = Rows::new(&problem.config, &checks).with_floor_clearance(problem.floor);
     for s in &result.samples {
@@ -257,13 +260,92 @@ fn watched_limits(passive: &passive::Passive, floor: Option<FloorClearance>) -> 
 /// The objective and rows of the point `x` of `problem`, by one simulation
 /// (exactly `jumper simulate`'s). `None` when the simulation fails.
 pub fn simulated(problem: &Problem, x: &DVector<f64>, targets: &Targets) -> Option<Response> {
-    with_rows(problem, x, targets, |result, rows| {
+    simulated_with(problem, x, targets, &sim_options()).map(|(r, _)| r)
+}
+
+/// [`simulated`] with the simulation options `options`, and the recorded
+/// steps if `options` asked for them.
+fn simulated_with(
+    problem: &Problem,
+    x: &DVector<f64>,
+    targets: &Targets,
+    options: &SimOptions,
+) -> Option<(Response, Option<StepRecord>)> {
+    with_rows(problem, x, targets, options, |result, rows| {
         let height = result.summary.max_jump_height;
-        height.is_finite().then(|| Response {
-            objective: -height / HEIGHT_SCALE,
-            constraints: rows.values,
+        height.is_finite().then(|| {
+            let response = Response {
+                objective: -height / HEIGHT_SCALE,
+                constraints: rows.values,
+            };
+            (response, result.steps.clone())
         })
     })
+}
+
+/// [`simulated`] for the SQP with internal numerical differentiation
+/// (Bock 1981). Differences of two adaptive runs carry the noise of their
+/// different step sequences (`F_N(tf)` scatters by about 1e-4 N: NOTES.md,
+/// session 5), divided by the difference step in the derivatives, and
+/// against the model's predicted decrease in the ratio test. So
+/// [`Self::derivatives`] simulates the point once more, recording Radau's
+/// steps, and replays them for every perturbed point, and
+/// [`Self::near`] evaluates trial points by the same replay: the SQP then
+/// sees one smooth function near each iterate. Each accepted point is
+/// simulated afresh (adaptively) by the next derivatives, so every
+/// iterate's value is a real simulation.
+pub struct Replayed<'a> {
+    problem: &'a Problem,
+    targets: &'a Targets,
+    /// The steps of the last point the derivatives were taken at.
+    steps: Mutex<Option<StepRecord>>,
+}
+
+impl<'a> Replayed<'a> {
+    pub fn new(problem: &'a Problem, targets: &'a Targets) -> Self {
+        Replayed {
+            problem,
+            targets,
+            steps: Mutex::new(None),
+        }
+    }
+
+    /// [`simulated`] replaying `steps`.
+    fn replay(&self, x: &DVector<f64>, steps: Option<StepRecord>) -> Option<Response> {
+        let options = SimOptions {
+            replay: steps,
+            ..sim_options()
+        };
+        simulated_with(self.problem, x, self.targets, &options).map(|(r, _)| r)
+    }
+
+    /// Forward-difference gradient and Jacobian at `x`, and the response at
+    /// `x` of the recording run.
+    pub fn derivatives(&self, x: &DVector<f64>, options: &SqpOptions) -> Option<Linearization> {
+        let recording = SimOptions {
+            record_steps: true,
+            ..sim_options()
+        };
+        let (base, steps) = simulated_with(self.problem, x, self.targets, &recording)?;
+        if let Ok(mut last) = self.steps.lock() {
+            last.clone_from(&steps);
+        }
+        let f = |xp: &DVector<f64>| self.replay(xp, steps.clone());
+        let (g, jac) = sqp::forward_differences(&f, x, &base, options)?;
+        Some((g, jac, Some(base)))
+    }
+
+    /// A trial point near the last point of [`Self::derivatives`], by the
+    /// replay of its steps (adaptively if the replay fails).
+    pub fn near(&self, x: &DVector<f64>) -> Option<Response> {
+        let steps = self.steps.lock().ok().and_then(|s| s.clone());
+        match steps {
+            Some(steps) => self
+                .replay(x, Some(steps))
+                .or_else(|| simulated(self.problem, x, self.targets)),
+            None => simulated(self.problem, x, self.targets),
+        }
+    }
 }
 
 /// The group of every row of [`simulated`] (the layout does not depend on `x`).
@@ -272,7 +354,7 @@ pub fn simulated_groups(
     x: &DVector<f64>,
     targets: &Targets,
 ) -> Option<(Vec<usize>, Vec<usize>)> {
-    with_rows(problem, x, targets, |_, rows| {
+    with_rows(problem, x, targets, &sim_options(), |_, rows| {
         Some((rows.groups, rows.keys))
     })
 }

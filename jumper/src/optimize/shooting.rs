@@ -32,7 +32,7 @@ use super::nlp::{HEIGHT_SCALE, Rows};
 use super::problem::{Problem, Variable, sim_options};
 use super::sqp::{self, Response};
 use crate::settings::Settings;
-use crate::simulate::{self, Jumper, NY, Sample, State};
+use crate::simulate::{self, Jumper, NY, Sample, SimOptions, State, StepRecord};
 use crate::summary::{self, LimitCheck};
 
 /// Pieces of the default jump: 50 ms each over 0.5 s. Fewer pieces leave
@@ -59,6 +59,8 @@ pub const DEFECT_TOLERANCE: f64 = 1e-4;
 struct Piece {
     samples: Vec<Sample>,
     end: State,
+    /// Radau's steps, when recorded.
+    steps: Option<StepRecord>,
 }
 
 /// The multiple-shooting form of a [`Problem`] (free nodes only: no free
@@ -176,24 +178,45 @@ impl<'a> Shooting<'a> {
         })
     }
 
-    fn piece(&self, jumper: &Jumper, x: &DVector<f64>, k: usize) -> Option<Piece> {
-        let (samples, end) = simulate::simulate_span(
+    /// Piece `k` of `x`, integrated with `options` (a recording or a
+    /// replay of the piece's steps, or neither).
+    fn piece(
+        &self,
+        jumper: &Jumper,
+        x: &DVector<f64>,
+        k: usize,
+        options: &SimOptions,
+    ) -> Option<Piece> {
+        let (samples, end, steps) = simulate::simulate_span(
             jumper,
             (self.boundaries[k], self.start(x, k)),
             self.boundaries[k + 1],
             &self.times[k],
-            &sim_options(),
+            options,
         )?;
-        Some(Piece { samples, end })
+        Some(Piece {
+            samples,
+            end,
+            steps,
+        })
     }
 
-    fn all_pieces(&self, x: &DVector<f64>) -> Option<(Jumper, Vec<Piece>)> {
+    /// Every piece of `x`; `options(k)` are piece `k`'s simulation options.
+    fn all_pieces_with(
+        &self,
+        x: &DVector<f64>,
+        options: impl Fn(usize) -> SimOptions + Sync,
+    ) -> Option<(Jumper, Vec<Piece>)> {
         let jumper = Jumper::new(&self.settings(x)).ok()?;
         let pieces: Option<Vec<Piece>> = (0..self.pieces)
             .into_par_iter()
-            .map(|k| self.piece(&jumper, x, k))
+            .map(|k| self.piece(&jumper, x, k, &options(k)))
             .collect();
         Some((jumper, pieces?))
+    }
+
+    fn all_pieces(&self, x: &DVector<f64>) -> Option<(Jumper, Vec<Piece>)> {
+        self.all_pieces_with(x, |_| sim_options())
     }
 
     /// The objective and rows from the pieces (`piece(k)`) at `x`.
@@ -268,14 +291,26 @@ impl<'a> Shooting<'a> {
     /// Forward-difference gradient and Jacobian at `x` (response `r`), step
     /// `h` (backward at an upper bound): node columns by whole evaluations,
     /// state columns by re-integrating only the piece the state starts.
+    /// With `replay`, internal numerical differentiation: every perturbed
+    /// piece replays the steps of its base piece (`SimOptions::replay`), so
+    /// the differences are free of the integrator's step-size noise.
     pub fn derivatives(
         &self,
         x: &DVector<f64>,
         r: &Response,
         h: f64,
         upper: &DVector<f64>,
+        replay: bool,
     ) -> Option<(DVector<f64>, DMatrix<f64>)> {
-        let (jumper, base) = self.all_pieces(x)?;
+        let recording = SimOptions {
+            record_steps: replay,
+            ..sim_options()
+        };
+        let (jumper, base) = self.all_pieces_with(x, |_| recording.clone())?;
+        let replay = |k: usize| SimOptions {
+            replay: base[k].steps.clone(),
+            ..sim_options()
+        };
         let n = self.dim();
         let m = r.constraints.len();
         let nodes = self.problem.dim();
@@ -286,10 +321,12 @@ impl<'a> Shooting<'a> {
                 let mut xp = x.clone();
                 xp[j] += step;
                 let rp = if j < nodes {
-                    self.evaluate(&xp)?
+                    let (jp, pieces) = self.all_pieces_with(&xp, replay)?;
+                    let (rp, _) = self.assemble(&jp, &xp, |k| &pieces[k]);
+                    rp
                 } else {
                     let k = 1 + (j - nodes) / NY;
-                    let moved = self.piece(&jumper, &xp, k)?;
+                    let moved = self.piece(&jumper, &xp, k, &replay(k))?;
                     let (rp, _) =
                         self.assemble(&jumper, &xp, |i| if i == k { &moved } else { &base[i] });
                     rp

@@ -135,7 +135,7 @@ fn merit(r: &Response, nu: f64, options: &SqpOptions) -> f64 {
 /// Forward-difference gradient and Jacobian at `x` (evaluation `r`);
 /// `n` evaluations in parallel. A failed or out-of-bounds forward point is
 /// replaced by a backward one.
-fn jacobian<F>(
+pub fn forward_differences<F>(
     f: &F,
     x: &DVector<f64>,
     r: &Response,
@@ -606,25 +606,37 @@ where
     F: Fn(&DVector<f64>) -> Option<Response> + Sync,
 {
     let forward = Derivatives {
-        evaluate: |x: &DVector<f64>, r: &Response| jacobian(f, x, r, options),
+        evaluate: |x: &DVector<f64>, r: &Response| {
+            forward_differences(f, x, r, options).map(|(g, j)| (g, j, None))
+        },
+        near: f,
         cost: x0.len(),
     };
     minimize_with(f, &forward, x0, options, stop, progress)
 }
 
 /// How [`minimize_with`] gets the gradient and the Jacobian at a point
-/// (`evaluate(x, response at x)`), and what that costs in evaluations of
-/// `f` (for the budget).
-pub struct Derivatives<J> {
+/// (`evaluate(x, response at x)`, with the response at `x` again when the
+/// derivatives evaluated it afresh), how it evaluates trial points near
+/// that point (`near`, `f` itself or a function that shares the
+/// derivatives' arithmetic, so that the ratio test compares values of one
+/// smooth function), and what the derivatives cost in evaluations of `f`
+/// (for the budget).
+pub struct Derivatives<J, N> {
     pub evaluate: J,
+    pub near: N,
     pub cost: usize,
 }
 
+/// The gradient, the Jacobian, and the response at the point when the
+/// derivatives computed it afresh.
+pub type Linearization = (DVector<f64>, DMatrix<f64>, Option<Response>);
+
 /// [`minimize`] with the caller's derivatives (e.g. finite differences
 /// that know which rows a variable can move).
-pub fn minimize_with<F, J>(
+pub fn minimize_with<F, J, N>(
     f: &F,
-    derivatives_at: &Derivatives<J>,
+    derivatives_at: &Derivatives<J, N>,
     x0: DVector<f64>,
     options: &SqpOptions,
     mut stop: impl FnMut(usize) -> bool,
@@ -632,7 +644,8 @@ pub fn minimize_with<F, J>(
 ) -> SqpResult
 where
     F: Fn(&DVector<f64>) -> Option<Response> + Sync,
-    J: Fn(&DVector<f64>, &Response) -> Option<(DVector<f64>, DMatrix<f64>)>,
+    J: Fn(&DVector<f64>, &Response) -> Option<Linearization>,
+    N: Fn(&DVector<f64>) -> Option<Response>,
 {
     let n = x0.len();
     let mut x = x0.zip_zip_map(&options.lower, &options.upper, |v, lo, hi| v.clamp(lo, hi));
@@ -661,7 +674,12 @@ where
         }
         if derivatives.is_none() {
             evaluations += derivatives_at.cost;
-            derivatives = (derivatives_at.evaluate)(&x, &r);
+            derivatives = (derivatives_at.evaluate)(&x, &r).map(|(g, j, fresh)| {
+                if let Some(fresh) = fresh.filter(|t| t.constraints.len() == r.constraints.len()) {
+                    r = fresh;
+                }
+                (g, j)
+            });
             if derivatives.is_none() {
                 break SqpStop::EvaluationFailed;
             }
@@ -731,7 +749,7 @@ where
         let mut trial_x = &x + d;
         evaluations += 1;
         let same_shape = |t: &Response| t.constraints.len() == r.constraints.len();
-        let mut trial = f(&trial_x).filter(same_shape);
+        let mut trial = (derivatives_at.near)(&trial_x).filter(same_shape);
         let mut moved = d.clone();
         // Second-order correction (Fletcher 1987, sec. 14.4): a step the
         // merit would reject is solved again with each row's linearization
@@ -753,7 +771,7 @@ where
             {
                 let soc_x = &x + &soc.d;
                 evaluations += 1;
-                if let Some(t2) = f(&soc_x).filter(same_shape)
+                if let Some(t2) = (derivatives_at.near)(&soc_x).filter(same_shape)
                     && merit(&t2, nu, options) < merit(t, nu, options)
                 {
                     trial_x = soc_x;
@@ -775,7 +793,13 @@ where
                     }
                     let old = derivatives.take();
                     evaluations += derivatives_at.cost;
-                    let new = (derivatives_at.evaluate)(&trial_x, &t);
+                    let mut t = t;
+                    let new = (derivatives_at.evaluate)(&trial_x, &t).map(|(g, j, fresh)| {
+                        if let Some(fresh) = fresh.filter(same_shape) {
+                            t = fresh;
+                        }
+                        (g, j)
+                    });
                     if let (Some((g0, j0)), Some((g1, j1))) = (&old, &new) {
                         let lambda = &step.multipliers;
                         let y = (g1 + j1.transpose() * lambda) - (g0 + j0.transpose() * lambda);
