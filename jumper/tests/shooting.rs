@@ -6,7 +6,7 @@
 //! forward differences of whole evaluations.
 
 use jumper::optimize::problem::sim_options;
-use jumper::optimize::shooting::{DEFECT_TOLERANCE, Shooting};
+use jumper::optimize::shooting::{CLOSED_DEFECT_TOLERANCE, DEFECT_TOLERANCE, Shooting};
 use jumper::optimize::{OptimizeSettings, Problem, nlp};
 use jumper::settings::Settings;
 use jumper::simulate::{State, simulate};
@@ -104,6 +104,19 @@ fn pieces_started_from_the_simulation_are_the_simulation() {
                 r.constraints[first..first + 50 * per_sample],
                 multiple.constraints[first..first + 50 * per_sample]
             );
+            // The closing stage's form holds the same defects to the tighter
+            // tolerance: its defect rows sit higher by the difference, and
+            // every other row is the same.
+            let closed = ms.closed().evaluate(&moved).expect("evaluates");
+            let shift = DEFECT_TOLERANCE - CLOSED_DEFECT_TOLERANCE;
+            assert_eq!(closed.constraints[..n], r.constraints[..n]);
+            assert!(
+                closed.constraints[n..]
+                    .iter()
+                    .zip(&r.constraints[n..])
+                    .all(|(c, o)| (c - o - shift).abs() < 1e-12)
+            );
+            assert_eq!(ms.closed().states(&moved), ms.states(&moved));
         }
     }
 }

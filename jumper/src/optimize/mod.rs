@@ -975,6 +975,16 @@ fn minimize_simulated(
     sqp::minimize_with(&f, &derivatives, x0, options, stop, progress)
 }
 
+/// Where a shooting stage takes its boundary states from.
+enum ShootFrom<'a> {
+    /// The guess's path.
+    Path(&'a guess::Path),
+    /// The simulation of the stage's nodes.
+    Simulation,
+    /// Given states (a previous shooting stage's).
+    States(Vec<crate::simulate::State>),
+}
+
 /// Iterations of the path problem of a guess (each a few milliseconds).
 const PATH_ITERATIONS: usize = 150;
 /// Most starts of the SQP method when time is left after `starts`.
@@ -987,7 +997,16 @@ const TRACK_ITERATIONS: usize = 30;
 /// countermovement path the shooting stage is still climbing when it is
 /// stopped (no passive torques: 0.2966 m after 5700 evaluations, 0.3003 m
 /// after 15000), so it gets most of the time (was 0.7).
-const SHOOTING_SHARE: f64 = 0.85;
+const SHOOTING_SHARE: f64 = 0.8;
+/// End of the closing stage ([`shooting::Shooting::closed`]), as a share
+/// of the start's time: it gets a tenth, the single-shooting stage the
+/// last tenth.
+const CLOSED_SHARE: f64 = 0.9;
+/// Initial trust radius of the shooting stage (scaled units).
+const SHOOTING_RADIUS: f64 = 0.05;
+/// Initial trust radius of the closing stage: it starts next to its
+/// answer (the steps at the end of the shooting stage are 2e-3 ... 1e-2).
+const CLOSING_RADIUS: f64 = 0.01;
 /// Weight of a shooting start in the split of the budget (the others 1),
 /// with every node free (with locked curves, of the other starts): the first shooting start is the one that reaches
 /// the collocation optimum's basin, so it gets 4 of the first two starts'
@@ -999,24 +1018,26 @@ const SHOOTING_WEIGHT: f64 = 4.0;
 impl Optimizer {
     /// The multiple-shooting stage of a start: the SQP on the free nodes
     /// and the states at the piece boundaries ([`shooting`]), from the
-    /// nodes of `guessed` and the states of `path` (`None`: of the
-    /// simulation of `guessed`). `accepted(settings,
+    /// nodes of `guessed` and the states `from`, with the initial trust
+    /// radius `radius`. `accepted(settings,
     /// evaluations, radius, penalty)` is told every accepted iteration.
     /// Returns the final point and the evaluations used.
     fn shoot(
         &self,
         ms: &shooting::Shooting,
-        path: Option<&guess::Path>,
+        from: ShootFrom<'_>,
         guessed: &Settings,
+        radius: f64,
         stop: &mut dyn FnMut(usize) -> bool,
         accepted: &mut dyn FnMut(Settings, usize, f64, f64),
     ) -> (DVector<f64>, usize) {
         let p = &self.problem;
         let c = &p.config;
         let nodes = p.encode(guessed);
-        let states = match path {
-            Some(path) => path_states(ms, path, &p.base),
-            None => simulated_states(ms, &ground_off(guessed)),
+        let states = match from {
+            ShootFrom::Path(path) => path_states(ms, path, &p.base),
+            ShootFrom::Simulation => simulated_states(ms, &ground_off(guessed)),
+            ShootFrom::States(states) => Some(states),
         };
         let Some(states) = states else {
             return (ms.encode(&nodes, &[]), 0);
@@ -1033,7 +1054,7 @@ impl Optimizer {
             row_key,
             groups: nlp::GROUPS,
             fd_step: c.fd_step,
-            radius: 0.05,
+            radius,
             max_radius: 0.5,
             min_radius: 1e-8,
             penalty: 10.0,
@@ -1292,57 +1313,86 @@ impl Optimizer {
             });
             if let Some(ms) = shooting_stage {
                 // Multiple shooting from the path's (or the homotopy jump's)
-                // states and torques, then single shooting (below) from its
-                // nodes.
+                // states and torques, then the same with the defects closed,
+                // then single shooting (below) from its nodes.
                 let e_start = evaluations;
-                let ms_deadline = t0 + SHOOTING_SHARE * (deadline - t0);
-                let ms_eval_deadline = eval_deadline.map(|d| {
-                    e_start + (SHOOTING_SHARE * d.saturating_sub(e_start) as f64) as usize
-                });
+                let share_deadlines = |share: f64| {
+                    (
+                        t0 + share * (deadline - t0),
+                        eval_deadline
+                            .map(|d| e_start + (share * d.saturating_sub(e_start) as f64) as usize),
+                    )
+                };
+                let (ms_deadline, ms_eval_deadline) = share_deadlines(SHOOTING_SHARE);
+                let (closed_deadline, closed_eval_deadline) = share_deadlines(CLOSED_SHARE);
                 // The single-shooting stage starts from the shooting iterate
                 // whose simulation is best by the penalty's measure, not
                 // from the last one: the defects the shooting stage allows
                 // grow along the unstable jump, and the last iterate's
                 // simulation may be several units outside (seen: 6).
                 let mut polish_from: Option<(f64, Settings)> = None;
+                let mut on_accepted = |mut settings: Settings, evals: usize, radius, penalty| {
+                    settings.passive = p.base.passive;
+                    generation += 1;
+                    let a = consider(
+                        &Candidate {
+                            settings: settings.clone(),
+                            phase,
+                            generation,
+                            evaluations: e_start + evals,
+                            radius,
+                            penalty,
+                        },
+                        c,
+                        &clock,
+                        &mut best,
+                        &mut progress,
+                    );
+                    raise_feasible(&mut phase_best_height, &a);
+                    let merit = a.height / nlp::HEIGHT_SCALE - a.violation;
+                    if merit.is_finite() && polish_from.as_ref().is_none_or(|(m, _)| merit > *m) {
+                        polish_from = Some((merit, settings));
+                    }
+                };
                 // From the path's states, or after the homotopy from its
                 // jump's simulated states.
+                let from = if homotopy {
+                    ShootFrom::Simulation
+                } else {
+                    ShootFrom::Path(&path)
+                };
                 let (x, used) = self.shoot(
                     ms,
-                    (!homotopy).then_some(&path),
+                    from,
                     &start_settings,
+                    SHOOTING_RADIUS,
                     &mut |e| {
                         out_of_budget(e_start + e)
                             || clock.elapsed() >= ms_deadline
                             || ms_eval_deadline.is_some_and(|d| e_start + e >= d)
                     },
-                    &mut |mut settings, evals, radius, penalty| {
-                        settings.passive = p.base.passive;
-                        generation += 1;
-                        let a = consider(
-                            &Candidate {
-                                settings: settings.clone(),
-                                phase,
-                                generation,
-                                evaluations: e_start + evals,
-                                radius,
-                                penalty,
-                            },
-                            c,
-                            &clock,
-                            &mut best,
-                            &mut progress,
-                        );
-                        raise_feasible(&mut phase_best_height, &a);
-                        let merit = a.height / nlp::HEIGHT_SCALE - a.violation;
-                        if merit.is_finite() && polish_from.as_ref().is_none_or(|(m, _)| merit > *m)
-                        {
-                            polish_from = Some((merit, settings));
-                        }
+                    &mut on_accepted,
+                );
+                // The closing stage: the defects held 100 times tighter,
+                // from the shooting stage's point, so that the jump's own
+                // simulation stays near the shooting trajectory.
+                let closed = ms.closed();
+                let (x, closing) = self.shoot(
+                    &closed,
+                    ShootFrom::States(ms.states(&x)),
+                    &ms.settings(&x),
+                    CLOSING_RADIUS,
+                    &mut |e| {
+                        out_of_budget(e_start + used + e)
+                            || clock.elapsed() >= closed_deadline
+                            || closed_eval_deadline.is_some_and(|d| e_start + used + e >= d)
+                    },
+                    &mut |settings, evals, radius, penalty| {
+                        on_accepted(settings, used + evals, radius, penalty)
                     },
                 );
-                evaluations += used;
-                start_settings = polish_from.map_or_else(|| ms.settings(&x), |(_, s)| s);
+                evaluations += used + closing;
+                start_settings = polish_from.map_or_else(|| closed.settings(&x), |(_, s)| s);
                 start_settings.passive = p.base.passive;
             } else if locked.is_empty() && c.guess {
                 // Fit the nodes so that the simulated motion follows the path.

@@ -53,6 +53,10 @@ const DEFECT_SPEED_DEG: f64 = 10.0;
 /// between pieces grows to about 0.2 degrees over a whole single-shooting
 /// jump, which the final single-shooting refinement removes.
 pub const DEFECT_TOLERANCE: f64 = 1e-4;
+/// The tighter tolerance of the closing stage (`Shooting::closed`): a
+/// 1e-6 degree jump grows to about 2e-3 degrees over the whole jump, so
+/// the closed iterate's own simulation is nearly the shooting trajectory.
+pub const CLOSED_DEFECT_TOLERANCE: f64 = 1e-6;
 
 /// One integrated piece: its samples and its final state.
 #[derive(Debug, Clone)]
@@ -75,6 +79,8 @@ pub struct Shooting<'a> {
     times: Vec<Vec<f64>>,
     y0: State,
     checks: Vec<LimitCheck>,
+    /// Continuity tolerance of the defect rows (their units).
+    defect_tolerance: f64,
 }
 
 impl<'a> Shooting<'a> {
@@ -112,7 +118,21 @@ impl<'a> Shooting<'a> {
             times,
             y0: jumper.initial_state(),
             checks: summary::limit_checks(jumper.passive()),
+            defect_tolerance: DEFECT_TOLERANCE,
         })
+    }
+
+    /// The same form with the defects held to [`CLOSED_DEFECT_TOLERANCE`].
+    pub fn closed(&self) -> Self {
+        Shooting {
+            defect_tolerance: CLOSED_DEFECT_TOLERANCE,
+            ..self.clone()
+        }
+    }
+
+    /// The states at the inner boundaries of `x` (`states[k - 1]` at `t_k`).
+    pub fn states(&self, x: &DVector<f64>) -> Vec<State> {
+        (1..self.pieces).map(|k| self.start(x, k)).collect()
     }
 
     /// Free nodes plus `8 (K - 1)` state variables.
@@ -256,7 +276,10 @@ impl<'a> Shooting<'a> {
                 } else {
                     DEFECT_SPEED_DEG
                 };
-                rows.defect((end[c] - start[c]).to_degrees() / unit, DEFECT_TOLERANCE);
+                rows.defect(
+                    (end[c] - start[c]).to_degrees() / unit,
+                    self.defect_tolerance,
+                );
             }
         }
         let response = Response {
