@@ -25,6 +25,10 @@
 //!   RADAU5's IWORK(9)): the Newton systems reduce by a Schur complement to
 //!   (n - m1) x (n - m1) as in radau5.f's DECOMR/DECOMC/SLVRAD, and only the
 //!   lower n - m1 rows of the Jacobian are used.
+//! * Record and replay ([`RadauConfig::record`], [`RadauConfig::replay`]): a
+//!   replay repeats a recorded run's steps, Newton counts and Jacobian and
+//!   factorisation points without step control, so finite differences of
+//!   replayed runs are smooth (internal numerical differentiation).
 //!
 //! Counters follow RADAU5's: `rhs_evals` = NFCN (plus finite-difference evaluations
 //! when no analytic Jacobian is given), `jacobian_evals` = NJAC, `lu_decompositions` =

@@ -992,11 +992,12 @@ const EXTRA_STARTS: usize = 6;
 /// Levenberg-Marquardt iterations of the tracking fit of a guess.
 const TRACK_ITERATIONS: usize = 30;
 /// Share of a start's time (or evaluations) the multiple-shooting stage
-/// may take; the rest is single shooting from its result, which mostly
-/// repairs the violations its simulation shows. Session 4: from the
-/// countermovement path the shooting stage is still climbing when it is
-/// stopped (no passive torques: 0.2966 m after 5700 evaluations, 0.3003 m
-/// after 15000), so it gets most of the time (was 0.7).
+/// may take; then the closing stage, then single shooting from its
+/// result, which mostly repairs the violations its simulation shows.
+/// Session 4: from the countermovement path the shooting stage is still
+/// climbing when it is stopped (no passive torques: 0.2966 m after 5700
+/// evaluations, 0.3003 m after 15000), so it gets most of the time (was
+/// 0.7; 0.85 until the closing stage took a tenth in session 6).
 const SHOOTING_SHARE: f64 = 0.8;
 /// End of the closing stage ([`shooting::Shooting::closed`]), as a share
 /// of the start's time: it gets a tenth, the single-shooting stage the
