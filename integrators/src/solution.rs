@@ -17,7 +17,7 @@ pub enum Output {
     Dense,
 }
 
-/// One step's interpolant in power form: y(t) = sum_k coeffs[k] * s^k with
+/// One step's interpolant in power form: y(t) = sum_k coeffs\[k\] * s^k with
 /// s = (t - t_end) / (t_end - t_start), so s runs over [-1, 0].
 /// Every method converts its own interpolant (collocation polynomial, Nordsieck
 /// history, Runge-Kutta continuous extension) to this form.
