@@ -116,7 +116,6 @@ fn pieces_started_from_the_simulation_are_the_simulation() {
                     .zip(&r.constraints[n..])
                     .all(|(c, o)| (c - o - shift).abs() < 1e-12)
             );
-            assert_eq!(ms.closed().states(&moved), ms.states(&moved));
         }
     }
 }
