@@ -29,7 +29,8 @@
 //! ([`sqp`], S-l-infinity-QP by a dense interior-point method, [`qp`], forward-difference
 //! Jacobians of every constraint sample in parallel, damped BFGS) on the
 //! free numbers; it says why it stopped (`converged`, `trust_region`,
-//! a budget). The squat is an unstable equilibrium: blind sampling of the
+//! a budget). A start after the first runs only while at least as much
+//! of the budget is left as the first used. The squat is an unstable equilibrium: blind sampling of the
 //! node space collapses to falls, while a guess built from a motion starts
 //! among jumps. `method = "cmaes"`: CMA-ES ([`cmaes`], Hansen's default
 //! parameters, twice the default population) with the epsilon-constrained
@@ -1177,6 +1178,20 @@ impl Optimizer {
             if k >= starts && left < 0.25 * clock.seconds {
                 break;
             }
+            // A start after the first with less left than the first used
+            // ends in a worse optimum: with all curves free and 30 s, the
+            // first start takes 17-26 s and the second has never won (its
+            // best 0.14-0.29 m against 0.29-0.30 m, NOTES.md tables G and
+            // H), so the run ends there. Restarting the SQP from the best
+            // point instead gained nothing (NOTES.md, session 7).
+            if k >= 1
+                && let Some(first) = phases.first()
+                && (left < first.seconds
+                    || (clock.evaluations > 0
+                        && clock.evaluations.saturating_sub(evaluations) < first.evaluations))
+            {
+                break;
+            }
             // A start's share of what is left: a shooting start counts
             // more (it needs the time; see SHOOTING_WEIGHT) unless nodes
             // are locked (task 9), where the other starts (the homotopy)
@@ -1410,42 +1425,21 @@ impl Optimizer {
                 start_settings = p.decode(&x);
             }
             // The local method on the free numbers.
-            let x0 = p.encode(&start_settings);
-            evaluations += 1;
-            let Some(groups) = nlp::simulated_groups(&local, &x0, &[]) else {
+            let Some(polished) = self.polish(
+                &local,
+                &start_settings,
+                phase,
+                &clock,
+                &mut evaluations,
+                &mut generation,
+                &mut phase_best_height,
+                &mut best,
+                &mut progress,
+                &out_of_budget,
+            ) else {
                 continue;
             };
-            let options = sqp_options(&local, groups);
-            let e_start = evaluations;
-            let r = minimize_simulated(
-                &local,
-                &[],
-                x0,
-                &options,
-                |e| out_of_budget(e_start + e),
-                |it| {
-                    generation += 1;
-                    if it.accepted {
-                        let a = consider(
-                            &Candidate {
-                                settings: p.decode(it.x),
-                                phase,
-                                generation,
-                                evaluations: e_start + it.evaluations,
-                                radius: it.radius,
-                                penalty: it.penalty,
-                            },
-                            c,
-                            &clock,
-                            &mut best,
-                            &mut progress,
-                        );
-                        raise_feasible(&mut phase_best_height, &a);
-                    }
-                },
-            );
-            evaluations = e_start + r.evaluations + 1;
-            let reason = sqp_stop(r.stop);
+            let reason = sqp_stop(polished.stop);
             let reason = if matches!(reason, StopReason::Budget) {
                 if stop.load(Ordering::Relaxed) {
                     StopReason::Stopped
@@ -1457,23 +1451,7 @@ impl Optimizer {
             } else {
                 reason
             };
-            let before = best.evaluation;
-            let a = consider(
-                &Candidate {
-                    settings: p.decode(&r.x),
-                    phase,
-                    generation,
-                    evaluations,
-                    radius: 0.0,
-                    penalty: 0.0,
-                },
-                c,
-                &clock,
-                &mut best,
-                &mut progress,
-            );
-            raise_feasible(&mut phase_best_height, &a);
-            if best.evaluation != before || best.phase == phase {
+            if polished.end_is_best || best.phase == phase {
                 best_phase_converged = reason.converged();
             }
             phases.push(PhaseReport {
@@ -1506,6 +1484,88 @@ impl Optimizer {
             phases,
         }
     }
+
+    /// The local SQP on the free numbers from `start`, the last stage of
+    /// every start. Accepted iterates and the
+    /// end point are assessed as candidates for the best. `None` if the
+    /// start's simulation fails.
+    #[allow(clippy::too_many_arguments)]
+    fn polish(
+        &self,
+        local: &Problem,
+        start: &Settings,
+        phase: Phase,
+        clock: &Clock,
+        evaluations: &mut usize,
+        generation: &mut usize,
+        phase_best_height: &mut f64,
+        best: &mut Best,
+        progress: &mut impl FnMut(&Progress),
+        out_of_budget: &impl Fn(usize) -> bool,
+    ) -> Option<Polished> {
+        let p = &self.problem;
+        let c = &p.config;
+        let x0 = p.encode(start);
+        *evaluations += 1;
+        let groups = nlp::simulated_groups(local, &x0, &[])?;
+        let options = sqp_options(local, groups);
+        let e_start = *evaluations;
+        let r = minimize_simulated(
+            local,
+            &[],
+            x0,
+            &options,
+            |e| out_of_budget(e_start + e),
+            |it| {
+                *generation += 1;
+                if it.accepted {
+                    let a = consider(
+                        &Candidate {
+                            settings: p.decode(it.x),
+                            phase,
+                            generation: *generation,
+                            evaluations: e_start + it.evaluations,
+                            radius: it.radius,
+                            penalty: it.penalty,
+                        },
+                        c,
+                        clock,
+                        best,
+                        progress,
+                    );
+                    raise_feasible(phase_best_height, &a);
+                }
+            },
+        );
+        *evaluations = e_start + r.evaluations + 1;
+        let before = best.evaluation;
+        let a = consider(
+            &Candidate {
+                settings: p.decode(&r.x),
+                phase,
+                generation: *generation,
+                evaluations: *evaluations,
+                radius: 0.0,
+                penalty: 0.0,
+            },
+            c,
+            clock,
+            best,
+            progress,
+        );
+        raise_feasible(phase_best_height, &a);
+        Some(Polished {
+            stop: r.stop,
+            end_is_best: best.evaluation != before,
+        })
+    }
+}
+
+/// How [`Optimizer::polish`] ended.
+struct Polished {
+    stop: sqp::SqpStop,
+    /// Whether its end point became the best.
+    end_is_best: bool,
 }
 
 /// A point the SQP reached, to be assessed as a candidate for the best.
