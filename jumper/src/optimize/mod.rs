@@ -130,7 +130,10 @@ pub struct OptimizeSettings {
     pub max_evaluations: usize,
     /// Seed of the random streams (default 1).
     pub seed: u32,
-    /// Independent CMA-ES starts before the refinement (default 2).
+    /// Starts (default 2): independent CMA-ES runs before the refinement;
+    /// with the SQP method, guesses, a start after the first only while
+    /// at least as much of the budget is left as the first used (extra
+    /// ones while a quarter of it is left).
     pub starts: usize,
     /// Population size (default 0: twice CMA-ES's `4 + 3 ln n`).
     pub population: usize,
