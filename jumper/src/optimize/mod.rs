@@ -30,8 +30,8 @@
 //! Jacobians of every constraint sample in parallel, damped BFGS) on the
 //! free numbers; it says why it stopped (`converged`, `trust_region`,
 //! a budget). A start after the first runs only while at least as much
-//! of the budget is left as the first used. The squat is an unstable equilibrium: blind sampling of the
-//! node space collapses to falls, while a guess built from a motion starts
+//! of the budget is left as the first used. The squat is an unstable
+//! equilibrium: blind sampling of the node space collapses to falls, while a guess built from a motion starts
 //! among jumps. `method = "cmaes"`: CMA-ES ([`cmaes`], Hansen's default
 //! parameters, twice the default population) with the epsilon-constrained
 //! ranking of Takahama & Sakai (2006, 2010), `starts` starts and a
@@ -1428,21 +1428,42 @@ impl Optimizer {
                 start_settings = p.decode(&x);
             }
             // The local method on the free numbers.
-            let Some(polished) = self.polish(
-                &local,
-                &start_settings,
-                phase,
-                &clock,
-                &mut evaluations,
-                &mut generation,
-                &mut phase_best_height,
-                &mut best,
-                &mut progress,
-                &out_of_budget,
-            ) else {
+            let x0 = p.encode(&start_settings);
+            evaluations += 1;
+            let Some(groups) = nlp::simulated_groups(&local, &x0, &[]) else {
                 continue;
             };
-            let reason = sqp_stop(polished.stop);
+            let options = sqp_options(&local, groups);
+            let e_start = evaluations;
+            let r = minimize_simulated(
+                &local,
+                &[],
+                x0,
+                &options,
+                |e| out_of_budget(e_start + e),
+                |it| {
+                    generation += 1;
+                    if it.accepted {
+                        let a = consider(
+                            &Candidate {
+                                settings: p.decode(it.x),
+                                phase,
+                                generation,
+                                evaluations: e_start + it.evaluations,
+                                radius: it.radius,
+                                penalty: it.penalty,
+                            },
+                            c,
+                            &clock,
+                            &mut best,
+                            &mut progress,
+                        );
+                        raise_feasible(&mut phase_best_height, &a);
+                    }
+                },
+            );
+            evaluations = e_start + r.evaluations + 1;
+            let reason = sqp_stop(r.stop);
             let reason = if matches!(reason, StopReason::Budget) {
                 if stop.load(Ordering::Relaxed) {
                     StopReason::Stopped
@@ -1454,7 +1475,23 @@ impl Optimizer {
             } else {
                 reason
             };
-            if polished.end_is_best || best.phase == phase {
+            let before = best.evaluation;
+            let a = consider(
+                &Candidate {
+                    settings: p.decode(&r.x),
+                    phase,
+                    generation,
+                    evaluations,
+                    radius: 0.0,
+                    penalty: 0.0,
+                },
+                c,
+                &clock,
+                &mut best,
+                &mut progress,
+            );
+            raise_feasible(&mut phase_best_height, &a);
+            if best.evaluation != before || best.phase == phase {
                 best_phase_converged = reason.converged();
             }
             phases.push(PhaseReport {
@@ -1487,88 +1524,6 @@ impl Optimizer {
             phases,
         }
     }
-
-    /// The local SQP on the free numbers from `start`, the last stage of
-    /// every start. Accepted iterates and the
-    /// end point are assessed as candidates for the best. `None` if the
-    /// start's simulation fails.
-    #[allow(clippy::too_many_arguments)]
-    fn polish(
-        &self,
-        local: &Problem,
-        start: &Settings,
-        phase: Phase,
-        clock: &Clock,
-        evaluations: &mut usize,
-        generation: &mut usize,
-        phase_best_height: &mut f64,
-        best: &mut Best,
-        progress: &mut impl FnMut(&Progress),
-        out_of_budget: &impl Fn(usize) -> bool,
-    ) -> Option<Polished> {
-        let p = &self.problem;
-        let c = &p.config;
-        let x0 = p.encode(start);
-        *evaluations += 1;
-        let groups = nlp::simulated_groups(local, &x0, &[])?;
-        let options = sqp_options(local, groups);
-        let e_start = *evaluations;
-        let r = minimize_simulated(
-            local,
-            &[],
-            x0,
-            &options,
-            |e| out_of_budget(e_start + e),
-            |it| {
-                *generation += 1;
-                if it.accepted {
-                    let a = consider(
-                        &Candidate {
-                            settings: p.decode(it.x),
-                            phase,
-                            generation: *generation,
-                            evaluations: e_start + it.evaluations,
-                            radius: it.radius,
-                            penalty: it.penalty,
-                        },
-                        c,
-                        clock,
-                        best,
-                        progress,
-                    );
-                    raise_feasible(phase_best_height, &a);
-                }
-            },
-        );
-        *evaluations = e_start + r.evaluations + 1;
-        let before = best.evaluation;
-        let a = consider(
-            &Candidate {
-                settings: p.decode(&r.x),
-                phase,
-                generation: *generation,
-                evaluations: *evaluations,
-                radius: 0.0,
-                penalty: 0.0,
-            },
-            c,
-            clock,
-            best,
-            progress,
-        );
-        raise_feasible(phase_best_height, &a);
-        Some(Polished {
-            stop: r.stop,
-            end_is_best: best.evaluation != before,
-        })
-    }
-}
-
-/// How [`Optimizer::polish`] ended.
-struct Polished {
-    stop: sqp::SqpStop,
-    /// Whether its end point became the best.
-    end_is_best: bool,
 }
 
 /// A point the SQP reached, to be assessed as a candidate for the best.
