@@ -1169,12 +1169,20 @@ impl Optimizer {
         let starts = if c.guess { c.starts } else { 1 };
         // Starts beyond `starts` while at least a quarter of the budget is left.
         let most = if c.guess { starts.max(EXTRA_STARTS) } else { 1 };
+        let cx = StartContext {
+            clock: &clock,
+            stop,
+            search: &search,
+            local: &local,
+            shooting_form: shooting_form.as_ref(),
+            shoots,
+            floor,
+        };
         for k in 0..most {
             if stop.load(Ordering::Relaxed) {
                 overall = StopReason::Stopped;
                 break;
             }
-            let phase = Phase::Start(k);
             let t0 = clock.elapsed();
             let e0 = evaluations;
             let left = (clock.seconds - t0).max(0.0);
@@ -1219,289 +1227,22 @@ impl Optimizer {
             } else {
                 None
             };
-            let out_of_budget = |evals: usize| {
-                stop.load(Ordering::Relaxed)
-                    || clock.elapsed() >= deadline.min(clock.seconds)
-                    || eval_deadline.is_some_and(|e| evals >= e)
+            let budget = StartBudget {
+                t0,
+                e0,
+                deadline,
+                eval_deadline,
             };
-            // With multiple shooting on, the starts alternate: even starts
-            // shoot from the paths in the order of `SHOOTING_PATHS`, odd
-            // ones fit path k / 2 by single shooting (the previous method,
-            // which copes better with the stiff ground torque); the best of
-            // all wins.
-            let shooting = shooting_form.as_ref().filter(|_| k.is_multiple_of(2));
-            let path_index = match (shooting, shoots) {
-                (Some(_), _) => guess::SHOOTING_PATHS[(k / 2) % guess::SHOOTING_PATHS.len()],
-                (None, true) => k / 2,
-                (None, false) => k,
-            };
-            // The guess.
-            let (path, _) = if c.guess {
-                guess::optimize_path(
-                    if shooting.is_some() { &search } else { p },
-                    &guess::start_path(path_index, p.base.controls.duration),
-                    PATH_ITERATIONS,
-                    || out_of_budget(evaluations),
-                )
-            } else {
-                let start = guess::start_path(k, p.base.controls.duration);
-                (start, sqp::SqpStop::Caller)
-            };
-            let Some(guessed) = guess::path_settings(&p.base, &path) else {
+            let run = self.run_start(&cx, k, budget, evaluations, &mut best, &mut progress);
+            evaluations = run.evaluations;
+            let Some(report) = run.report else {
                 continue;
             };
-            let mut phase_best_height = f64::NAN;
-            let mut generation = 0usize;
-            let locked: Vec<usize> = (0..CURVES.len())
-                .filter(|j| !c.free_curves.iter().any(|n| n == CURVES[*j]))
-                .collect();
-            let mut start_settings = if c.guess { guessed } else { p.base.clone() };
-            let homotopy = !locked.is_empty() && c.guess && shooting.is_none();
-            if homotopy {
-                // Homotopy: every curve free, the locked nodes held by constraints.
-                let full_config = OptimizeSettings {
-                    free_curves: CURVES.iter().map(|s| s.to_string()).collect(),
-                    free_nodes: None,
-                    ..c.clone()
-                };
-                let full = Problem::new(&p.base, &full_config).with_floor_clearance(floor);
-                let x0 = full.encode(&start_settings);
-                let targets: Vec<(usize, f64)> = full
-                    .variables
-                    .iter()
-                    .enumerate()
-                    .filter_map(|(i, v)| match *v {
-                        Variable::Node { curve, node } if locked.contains(&curve) => {
-                            Some((i, p.base.controls.curves()[curve][node] / full.scale(i)))
-                        }
-                        _ => None,
-                    })
-                    .collect();
-                evaluations += 1;
-                if let Some(groups) = nlp::simulated_groups(&full, &x0, &targets) {
-                    let options = sqp_options(&full, groups);
-                    let mut homotopy_deadline_hit = false;
-                    let e_start = evaluations;
-                    let r = minimize_simulated(
-                        &full,
-                        &targets,
-                        x0,
-                        &options,
-                        |e| {
-                            // Half of the start's budget for the homotopy.
-                            let t_half = t0 + 0.5 * (deadline - t0);
-                            let e_half = eval_deadline.map(|d| e0 + d.saturating_sub(e0) / 2);
-                            homotopy_deadline_hit = clock.elapsed() >= t_half
-                                || e_half.is_some_and(|h| e_start + e >= h);
-                            out_of_budget(e_start + e) || homotopy_deadline_hit
-                        },
-                        |it| {
-                            generation += 1;
-                            if it.accepted && it.iteration % 5 == 0 {
-                                progress(&Progress {
-                                    phase,
-                                    generation,
-                                    evaluations: e_start + it.evaluations,
-                                    seconds: clock.elapsed(),
-                                    budget_fraction: clock_fraction(
-                                        &clock,
-                                        e_start + it.evaluations,
-                                    ),
-                                    sigma: it.radius,
-                                    epsilon: it.penalty,
-                                    improved: false,
-                                    generation_height: -it.response.objective * nlp::HEIGHT_SCALE,
-                                    generation_violation: it.violation,
-                                    median_violation: it.violation,
-                                    best: &best,
-                                });
-                            }
-                        },
-                    );
-                    evaluations = e_start + r.evaluations;
-                    start_settings = full.decode(&r.x);
-                }
+            if best.phase == report.phase {
+                best_phase_converged = report.stop.converged();
             }
-            // With locked curves the homotopy's jump is shot too: the
-            // shooting form's rows are less curved than single shooting's,
-            // where the homotopy's SQP stalls (NOTES.md, session 5).
-            let shooting_stage = shooting.or(if homotopy {
-                shooting_form.as_ref()
-            } else {
-                None
-            });
-            if let Some(ms) = shooting_stage {
-                // Multiple shooting from the path's (or the homotopy jump's)
-                // states and torques, then the same with the defects closed,
-                // then single shooting (below) from its nodes.
-                let e_start = evaluations;
-                let share_deadlines = |share: f64| {
-                    (
-                        t0 + share * (deadline - t0),
-                        eval_deadline
-                            .map(|d| e_start + (share * d.saturating_sub(e_start) as f64) as usize),
-                    )
-                };
-                let (ms_deadline, ms_eval_deadline) = share_deadlines(SHOOTING_SHARE);
-                let (closed_deadline, closed_eval_deadline) = share_deadlines(CLOSED_SHARE);
-                // The single-shooting stage starts from the shooting iterate
-                // whose simulation is best by the penalty's measure, not
-                // from the last one: the defects the shooting stage allows
-                // grow along the unstable jump, and the last iterate's
-                // simulation may be several units outside (seen: 6).
-                let mut polish_from: Option<(f64, Settings)> = None;
-                let mut on_accepted = |mut settings: Settings, evals: usize, radius, penalty| {
-                    settings.passive = p.base.passive;
-                    generation += 1;
-                    let a = consider(
-                        &Candidate {
-                            settings: settings.clone(),
-                            phase,
-                            generation,
-                            evaluations: e_start + evals,
-                            radius,
-                            penalty,
-                        },
-                        c,
-                        &clock,
-                        &mut best,
-                        &mut progress,
-                    );
-                    raise_feasible(&mut phase_best_height, &a);
-                    let merit = a.height / nlp::HEIGHT_SCALE - a.violation;
-                    if merit.is_finite() && polish_from.as_ref().is_none_or(|(m, _)| merit > *m) {
-                        polish_from = Some((merit, settings));
-                    }
-                };
-                // From the path's states, or after the homotopy from its
-                // jump's simulated states.
-                let from = if homotopy {
-                    ShootFrom::Simulation
-                } else {
-                    ShootFrom::Path(&path)
-                };
-                let (x, used) = self.shoot(
-                    ms,
-                    from,
-                    &start_settings,
-                    SHOOTING_RADIUS,
-                    &mut |e| {
-                        out_of_budget(e_start + e)
-                            || clock.elapsed() >= ms_deadline
-                            || ms_eval_deadline.is_some_and(|d| e_start + e >= d)
-                    },
-                    &mut on_accepted,
-                );
-                // The closing stage: the defects held 100 times tighter,
-                // from the shooting stage's point, so that the jump's own
-                // simulation stays near the shooting trajectory.
-                let closed = ms.closed();
-                let (x, closing) = self.shoot(
-                    &closed,
-                    ShootFrom::States(ms.states(&x)),
-                    &ms.settings(&x),
-                    CLOSING_RADIUS,
-                    &mut |e| {
-                        out_of_budget(e_start + used + e)
-                            || clock.elapsed() >= closed_deadline
-                            || closed_eval_deadline.is_some_and(|d| e_start + used + e >= d)
-                    },
-                    &mut |settings, evals, radius, penalty| {
-                        on_accepted(settings, used + evals, radius, penalty)
-                    },
-                );
-                evaluations += used + closing;
-                start_settings = polish_from.map_or_else(|| closed.settings(&x), |(_, s)| s);
-                start_settings.passive = p.base.passive;
-            } else if locked.is_empty() && c.guess {
-                // Fit the nodes so that the simulated motion follows the path.
-                let e_start = evaluations;
-                let (x, _residual, used) = guess::track(
-                    p,
-                    &path,
-                    p.encode(&start_settings),
-                    TRACK_ITERATIONS,
-                    c.fd_step * 10.0,
-                    |e| out_of_budget(e_start + e),
-                );
-                evaluations += used;
-                start_settings = p.decode(&x);
-            }
-            // The local method on the free numbers.
-            let x0 = p.encode(&start_settings);
-            evaluations += 1;
-            let Some(groups) = nlp::simulated_groups(&local, &x0, &[]) else {
-                continue;
-            };
-            let options = sqp_options(&local, groups);
-            let e_start = evaluations;
-            let r = minimize_simulated(
-                &local,
-                &[],
-                x0,
-                &options,
-                |e| out_of_budget(e_start + e),
-                |it| {
-                    generation += 1;
-                    if it.accepted {
-                        let a = consider(
-                            &Candidate {
-                                settings: p.decode(it.x),
-                                phase,
-                                generation,
-                                evaluations: e_start + it.evaluations,
-                                radius: it.radius,
-                                penalty: it.penalty,
-                            },
-                            c,
-                            &clock,
-                            &mut best,
-                            &mut progress,
-                        );
-                        raise_feasible(&mut phase_best_height, &a);
-                    }
-                },
-            );
-            evaluations = e_start + r.evaluations + 1;
-            let reason = sqp_stop(r.stop);
-            let reason = if matches!(reason, StopReason::Budget) {
-                if stop.load(Ordering::Relaxed) {
-                    StopReason::Stopped
-                } else if eval_deadline.is_some_and(|e| evaluations >= e) {
-                    StopReason::Evaluations
-                } else {
-                    StopReason::Budget
-                }
-            } else {
-                reason
-            };
-            let before = best.evaluation;
-            let a = consider(
-                &Candidate {
-                    settings: p.decode(&r.x),
-                    phase,
-                    generation,
-                    evaluations,
-                    radius: 0.0,
-                    penalty: 0.0,
-                },
-                c,
-                &clock,
-                &mut best,
-                &mut progress,
-            );
-            raise_feasible(&mut phase_best_height, &a);
-            if best.evaluation != before || best.phase == phase {
-                best_phase_converged = reason.converged();
-            }
-            phases.push(PhaseReport {
-                phase,
-                generations: generation,
-                evaluations: evaluations - e0,
-                seconds: clock.elapsed() - t0,
-                stop: reason,
-                best_feasible_height: phase_best_height,
-            });
+            let reason = report.stop;
+            phases.push(report);
             overall = reason;
             if matches!(reason, StopReason::Stopped) {
                 break;
@@ -1522,6 +1263,344 @@ impl Optimizer {
             stop: overall,
             converged: best_phase_converged,
             phases,
+        }
+    }
+}
+
+/// What one start of the SQP method leaves: the evaluations count after
+/// it and its report (`None` when its guess or its first simulation
+/// failed).
+struct StartRun {
+    evaluations: usize,
+    report: Option<PhaseReport>,
+}
+
+/// When a start began and where its budget ends.
+#[derive(Debug, Clone, Copy)]
+struct StartBudget {
+    t0: f64,
+    e0: usize,
+    deadline: f64,
+    eval_deadline: Option<usize>,
+}
+
+/// What every start of one run of the SQP method shares.
+struct StartContext<'a> {
+    clock: &'a Clock,
+    stop: &'a AtomicBool,
+    /// The problem of the search stages (ground torque off).
+    search: &'a Problem,
+    /// The problem of the single-shooting stage.
+    local: &'a Problem,
+    shooting_form: Option<&'a shooting::Shooting<'a>>,
+    shoots: bool,
+    floor: Option<nlp::FloorClearance>,
+}
+
+impl Optimizer {
+    /// Start `k` of the SQP method ([`Optimizer::run_sqp`]): its guess, its
+    /// homotopy (locked curves) or multiple-shooting stage, and the
+    /// single-shooting SQP, every accepted point assessed into `best`.
+    fn run_start(
+        &self,
+        cx: &StartContext,
+        k: usize,
+        budget: StartBudget,
+        evaluations: usize,
+        best: &mut Best,
+        mut progress: &mut dyn FnMut(&Progress),
+    ) -> StartRun {
+        let p = &self.problem;
+        let c = &p.config;
+        let (clock, stop, shoots, floor) = (cx.clock, cx.stop, cx.shoots, cx.floor);
+        let StartBudget {
+            t0,
+            e0,
+            deadline,
+            eval_deadline,
+        } = budget;
+        let mut evaluations = evaluations;
+        let phase = Phase::Start(k);
+        let out_of_budget = |evals: usize| {
+            stop.load(Ordering::Relaxed)
+                || clock.elapsed() >= deadline.min(clock.seconds)
+                || eval_deadline.is_some_and(|e| evals >= e)
+        };
+        // With multiple shooting on, the starts alternate: even starts
+        // shoot from the paths in the order of `SHOOTING_PATHS`, odd
+        // ones fit path k / 2 by single shooting (the previous method,
+        // which copes better with the stiff ground torque); the best of
+        // all wins.
+        let shooting = cx.shooting_form.filter(|_| k.is_multiple_of(2));
+        let path_index = match (shooting, shoots) {
+            (Some(_), _) => guess::SHOOTING_PATHS[(k / 2) % guess::SHOOTING_PATHS.len()],
+            (None, true) => k / 2,
+            (None, false) => k,
+        };
+        // The guess.
+        let (path, _) = if c.guess {
+            guess::optimize_path(
+                if shooting.is_some() { cx.search } else { p },
+                &guess::start_path(path_index, p.base.controls.duration),
+                PATH_ITERATIONS,
+                || out_of_budget(evaluations),
+            )
+        } else {
+            let start = guess::start_path(k, p.base.controls.duration);
+            (start, sqp::SqpStop::Caller)
+        };
+        let Some(guessed) = guess::path_settings(&p.base, &path) else {
+            return StartRun {
+                evaluations,
+                report: None,
+            };
+        };
+        let mut phase_best_height = f64::NAN;
+        let mut generation = 0usize;
+        let locked: Vec<usize> = (0..CURVES.len())
+            .filter(|j| !c.free_curves.iter().any(|n| n == CURVES[*j]))
+            .collect();
+        let mut start_settings = if c.guess { guessed } else { p.base.clone() };
+        let homotopy = !locked.is_empty() && c.guess && shooting.is_none();
+        if homotopy {
+            // Homotopy: every curve free, the locked nodes held by constraints.
+            let full_config = OptimizeSettings {
+                free_curves: CURVES.iter().map(|s| s.to_string()).collect(),
+                free_nodes: None,
+                ..c.clone()
+            };
+            let full = Problem::new(&p.base, &full_config).with_floor_clearance(floor);
+            let x0 = full.encode(&start_settings);
+            let targets: Vec<(usize, f64)> = full
+                .variables
+                .iter()
+                .enumerate()
+                .filter_map(|(i, v)| match *v {
+                    Variable::Node { curve, node } if locked.contains(&curve) => {
+                        Some((i, p.base.controls.curves()[curve][node] / full.scale(i)))
+                    }
+                    _ => None,
+                })
+                .collect();
+            evaluations += 1;
+            if let Some(groups) = nlp::simulated_groups(&full, &x0, &targets) {
+                let options = sqp_options(&full, groups);
+                let mut homotopy_deadline_hit = false;
+                let e_start = evaluations;
+                let r = minimize_simulated(
+                    &full,
+                    &targets,
+                    x0,
+                    &options,
+                    |e| {
+                        // Half of the start's budget for the homotopy.
+                        let t_half = t0 + 0.5 * (deadline - t0);
+                        let e_half = eval_deadline.map(|d| e0 + d.saturating_sub(e0) / 2);
+                        homotopy_deadline_hit =
+                            clock.elapsed() >= t_half || e_half.is_some_and(|h| e_start + e >= h);
+                        out_of_budget(e_start + e) || homotopy_deadline_hit
+                    },
+                    |it| {
+                        generation += 1;
+                        if it.accepted && it.iteration % 5 == 0 {
+                            progress(&Progress {
+                                phase,
+                                generation,
+                                evaluations: e_start + it.evaluations,
+                                seconds: clock.elapsed(),
+                                budget_fraction: clock_fraction(clock, e_start + it.evaluations),
+                                sigma: it.radius,
+                                epsilon: it.penalty,
+                                improved: false,
+                                generation_height: -it.response.objective * nlp::HEIGHT_SCALE,
+                                generation_violation: it.violation,
+                                median_violation: it.violation,
+                                best,
+                            });
+                        }
+                    },
+                );
+                evaluations = e_start + r.evaluations;
+                start_settings = full.decode(&r.x);
+            }
+        }
+        // With locked curves the homotopy's jump is shot too: the
+        // shooting form's rows are less curved than single shooting's,
+        // where the homotopy's SQP stalls (NOTES.md, session 5).
+        let shooting_stage = shooting.or(if homotopy { cx.shooting_form } else { None });
+        if let Some(ms) = shooting_stage {
+            // Multiple shooting from the path's (or the homotopy jump's)
+            // states and torques, then the same with the defects closed,
+            // then single shooting (below) from its nodes.
+            let e_start = evaluations;
+            let share_deadlines = |share: f64| {
+                (
+                    t0 + share * (deadline - t0),
+                    eval_deadline
+                        .map(|d| e_start + (share * d.saturating_sub(e_start) as f64) as usize),
+                )
+            };
+            let (ms_deadline, ms_eval_deadline) = share_deadlines(SHOOTING_SHARE);
+            let (closed_deadline, closed_eval_deadline) = share_deadlines(CLOSED_SHARE);
+            // The single-shooting stage starts from the shooting iterate
+            // whose simulation is best by the penalty's measure, not
+            // from the last one: the defects the shooting stage allows
+            // grow along the unstable jump, and the last iterate's
+            // simulation may be several units outside (seen: 6).
+            let mut polish_from: Option<(f64, Settings)> = None;
+            let mut on_accepted = |mut settings: Settings, evals: usize, radius, penalty| {
+                settings.passive = p.base.passive;
+                generation += 1;
+                let a = consider(
+                    &Candidate {
+                        settings: settings.clone(),
+                        phase,
+                        generation,
+                        evaluations: e_start + evals,
+                        radius,
+                        penalty,
+                    },
+                    c,
+                    clock,
+                    best,
+                    &mut progress,
+                );
+                raise_feasible(&mut phase_best_height, &a);
+                let merit = a.height / nlp::HEIGHT_SCALE - a.violation;
+                if merit.is_finite() && polish_from.as_ref().is_none_or(|(m, _)| merit > *m) {
+                    polish_from = Some((merit, settings));
+                }
+            };
+            // From the path's states, or after the homotopy from its
+            // jump's simulated states.
+            let from = if homotopy {
+                ShootFrom::Simulation
+            } else {
+                ShootFrom::Path(&path)
+            };
+            let (x, used) = self.shoot(
+                ms,
+                from,
+                &start_settings,
+                SHOOTING_RADIUS,
+                &mut |e| {
+                    out_of_budget(e_start + e)
+                        || clock.elapsed() >= ms_deadline
+                        || ms_eval_deadline.is_some_and(|d| e_start + e >= d)
+                },
+                &mut on_accepted,
+            );
+            // The closing stage: the defects held 100 times tighter,
+            // from the shooting stage's point, so that the jump's own
+            // simulation stays near the shooting trajectory.
+            let closed = ms.closed();
+            let (x, closing) = self.shoot(
+                &closed,
+                ShootFrom::States(ms.states(&x)),
+                &ms.settings(&x),
+                CLOSING_RADIUS,
+                &mut |e| {
+                    out_of_budget(e_start + used + e)
+                        || clock.elapsed() >= closed_deadline
+                        || closed_eval_deadline.is_some_and(|d| e_start + used + e >= d)
+                },
+                &mut |settings, evals, radius, penalty| {
+                    on_accepted(settings, used + evals, radius, penalty)
+                },
+            );
+            evaluations += used + closing;
+            start_settings = polish_from.map_or_else(|| closed.settings(&x), |(_, s)| s);
+            start_settings.passive = p.base.passive;
+        } else if locked.is_empty() && c.guess {
+            // Fit the nodes so that the simulated motion follows the path.
+            let e_start = evaluations;
+            let (x, _residual, used) = guess::track(
+                p,
+                &path,
+                p.encode(&start_settings),
+                TRACK_ITERATIONS,
+                c.fd_step * 10.0,
+                |e| out_of_budget(e_start + e),
+            );
+            evaluations += used;
+            start_settings = p.decode(&x);
+        }
+        // The local method on the free numbers.
+        let x0 = p.encode(&start_settings);
+        evaluations += 1;
+        let Some(groups) = nlp::simulated_groups(cx.local, &x0, &[]) else {
+            return StartRun {
+                evaluations,
+                report: None,
+            };
+        };
+        let options = sqp_options(cx.local, groups);
+        let e_start = evaluations;
+        let r = minimize_simulated(
+            cx.local,
+            &[],
+            x0,
+            &options,
+            |e| out_of_budget(e_start + e),
+            |it| {
+                generation += 1;
+                if it.accepted {
+                    let a = consider(
+                        &Candidate {
+                            settings: p.decode(it.x),
+                            phase,
+                            generation,
+                            evaluations: e_start + it.evaluations,
+                            radius: it.radius,
+                            penalty: it.penalty,
+                        },
+                        c,
+                        clock,
+                        best,
+                        &mut progress,
+                    );
+                    raise_feasible(&mut phase_best_height, &a);
+                }
+            },
+        );
+        evaluations = e_start + r.evaluations + 1;
+        let reason = sqp_stop(r.stop);
+        let reason = if matches!(reason, StopReason::Budget) {
+            if stop.load(Ordering::Relaxed) {
+                StopReason::Stopped
+            } else if eval_deadline.is_some_and(|e| evaluations >= e) {
+                StopReason::Evaluations
+            } else {
+                StopReason::Budget
+            }
+        } else {
+            reason
+        };
+        let a = consider(
+            &Candidate {
+                settings: p.decode(&r.x),
+                phase,
+                generation,
+                evaluations,
+                radius: 0.0,
+                penalty: 0.0,
+            },
+            c,
+            clock,
+            best,
+            &mut progress,
+        );
+        raise_feasible(&mut phase_best_height, &a);
+        StartRun {
+            evaluations,
+            report: Some(PhaseReport {
+                phase,
+                generations: generation,
+                evaluations: evaluations - e0,
+                seconds: clock.elapsed() - t0,
+                stop: reason,
+                best_feasible_height: phase_best_height,
+            }),
         }
     }
 }
