@@ -9,8 +9,8 @@ use std::sync::atomic::AtomicBool;
 
 use jumper::eom::Model;
 use jumper::optimize::{
-    Envelopes, Method, OptimizeSettings, Optimizer, StopReason, assess, envelope::JointEnvelope,
-    guess, sqp,
+    Envelopes, Method, OptimizeSettings, Optimizer, Phase, StopReason, assess,
+    envelope::JointEnvelope, guess, sqp,
 };
 use jumper::settings::{Pose, Settings};
 use jumper::simulate::{SimOptions, simulate};
@@ -301,6 +301,52 @@ fn budgets_and_the_stop_flag_end_runs_cleanly() {
     assert_eq!(calls, 1, "stopped before the first generation");
     assert_eq!(r.evaluations, 1);
     assert_eq!(r.best.settings, base);
+}
+
+/// With every curve free and a time budget only, the first two shooting
+/// starts run side by side on two threads: both report, the evaluations
+/// add up, and the callback sees one merged run (its best never gets
+/// worse, its evaluation count never falls). A debug build gets through
+/// a few evaluations of each start in 2 s; the merge itself is checked
+/// by the unit tests of `optimize`.
+#[test]
+fn two_starts_run_side_by_side_under_a_time_budget() {
+    if rayon::current_num_threads() < 2 {
+        return; // one thread: the starts run one after another
+    }
+    let base = static_settings();
+    let config = OptimizeSettings {
+        budget_seconds: 2.0,
+        ..OptimizeSettings::default()
+    };
+    let mut seen: Vec<(usize, f64, f64)> = Vec::new();
+    let r = Optimizer::with_config(&base, config)
+        .unwrap()
+        .run(&AtomicBool::new(false), |p| {
+            let a = &p.best.assessment;
+            seen.push((p.evaluations, a.violation, a.height))
+        });
+    let phases: Vec<_> = r.phases.iter().map(|p| p.phase).collect();
+    assert_eq!(phases, [Phase::Start(0), Phase::Start(2)], "{:?}", r.phases);
+    // The initial evaluation, then each start's own.
+    let used: usize = r.phases.iter().map(|p| p.evaluations).sum();
+    assert_eq!(r.evaluations, 1 + used);
+    for pair in seen.windows(2) {
+        let ((e0, v0, h0), (e1, v1, h1)) = (pair[0], pair[1]);
+        assert!(e1 >= e0, "evaluations fell from {e0} to {e1}");
+        assert!((v1, -h1) <= (v0, -h0), "the best got worse: {:?}", pair);
+    }
+    // The result is the best the callback last saw, and a real simulation.
+    let (_, v, h) = *seen.last().unwrap();
+    assert_eq!(
+        (r.best.assessment.violation, r.best.assessment.height),
+        (v, h)
+    );
+    let again = simulate(&r.best.settings, &SimOptions::default())
+        .unwrap()
+        .summary
+        .max_jump_height;
+    assert_eq!(again, h);
 }
 
 #[test]
