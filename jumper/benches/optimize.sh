@@ -29,7 +29,9 @@ for combo in "none:" "ground:--ground" "ligament:--ligament" "both:--ground --li
   $J init $flags -o "$OUT/$name.toml" >/dev/null 2>&1
   for fd in $FD_STEPS; do
     settings="$OUT/$name.toml"
-    if [ "$fd" != 1e-6 ]; then
+    # The default step (1e-6, however it is written) uses the plain file.
+    default_step=$(awk -v s="$fd" 'BEGIN { print (s + 0 == 1e-6) ? 1 : 0 }')
+    if [ "$default_step" = 0 ]; then
       settings="$OUT/$name.fd$fd.toml"
       printf '\n[optimize]\nfd_step = %s\n' "$fd" | cat "$OUT/$name.toml" - > "$settings"
     fi
@@ -37,7 +39,7 @@ for combo in "none:" "ground:--ground" "ligament:--ligament" "both:--ground --li
       for variant in all task9; do
         extra=""; [ "$variant" = task9 ] && extra="--knee-hip-only"
         tag="$name.$variant.s$seed"
-        [ "$fd" != 1e-6 ] && tag="$tag.fd$fd"
+        [ "$default_step" = 0 ] && tag="$tag.fd$fd"
         # shellcheck disable=SC2086
         $J optimize -s "$settings" -o "$OUT/$tag.best.toml" --budget "$BUDGET" --seed "$seed" $extra --json > "$OUT/$tag.json" 2>/dev/null
         $J simulate -s "$OUT/$tag.best.toml" --out "$OUT/$tag.out" >/dev/null 2>&1

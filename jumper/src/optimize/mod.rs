@@ -1216,17 +1216,11 @@ impl Optimizer {
             if k >= starts && left < 0.25 * clock.seconds {
                 break;
             }
-            // A start after the first with less left than the first used
-            // ends in a worse optimum: with all curves free and 30 s, the
-            // first start takes 17-26 s and the second has never won (its
-            // best 0.14-0.29 m against 0.29-0.30 m, NOTES.md tables G and
-            // H), so the run ends there. Restarting the SQP from the best
-            // point instead gained nothing (NOTES.md, session 7).
+            let left_evaluations =
+                (clock.evaluations > 0).then(|| clock.evaluations.saturating_sub(evaluations));
             if k >= 1
                 && let Some(first) = phases.first()
-                && (left < first.seconds
-                    || (clock.evaluations > 0
-                        && clock.evaluations.saturating_sub(evaluations) < first.evaluations))
+                && !room_for_another(first, left, left_evaluations)
             {
                 break;
             }
@@ -1655,6 +1649,21 @@ impl Optimizer {
     }
 }
 
+/// Whether a start after the first gets at least as much of the budget as
+/// the first used: `left_seconds` of time and, with an evaluation budget,
+/// `left_evaluations`. One with less ends in a worse optimum: with all
+/// curves free and 30 s, the first start took 17-26 s and the second never
+/// won (its best 0.14-0.29 m against 0.29-0.30 m, NOTES.md tables G and
+/// H), so the run ends there. Restarting the SQP from the best point
+/// instead gained nothing (NOTES.md, session 7).
+fn room_for_another(
+    first: &PhaseReport,
+    left_seconds: f64,
+    left_evaluations: Option<usize>,
+) -> bool {
+    left_seconds >= first.seconds && left_evaluations.is_none_or(|e| e >= first.evaluations)
+}
+
 /// A progress report of a start running on another thread, owned so that
 /// it can cross to the thread that reports to the caller; `best` is that
 /// start's best when the report improved it.
@@ -1971,6 +1980,23 @@ mod tests {
             evaluations,
             report: None,
         }
+    }
+
+    #[test]
+    fn a_later_start_runs_only_with_what_the_first_used_left() {
+        let first = PhaseReport {
+            phase: Phase::Start(0),
+            generations: 40,
+            evaluations: 1000,
+            seconds: 20.0,
+            stop: StopReason::TrustRegion,
+            best_feasible_height: 0.3,
+        };
+        assert!(!room_for_another(&first, 10.0, None));
+        assert!(room_for_another(&first, 20.0, None));
+        assert!(room_for_another(&first, 25.0, Some(1000)));
+        assert!(!room_for_another(&first, 25.0, Some(999)));
+        assert!(!room_for_another(&first, 19.9, Some(5000)));
     }
 
     #[test]
