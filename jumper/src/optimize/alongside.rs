@@ -108,7 +108,7 @@ impl SideBySide<'_> {
 
 impl Optimizer {
     /// Starts `ks[0]` (on this thread) and `ks[1]` (on another) side by
-    /// side, each with `budget`, from `evaluations`; each keeps its own
+    /// side, each with `budget`; each keeps its own
     /// best, and `best` ends as the better of the two. The second start's
     /// evaluations are counted after the first's (its best's `evaluation`
     /// too).
@@ -117,15 +117,15 @@ impl Optimizer {
         cx: &StartContext,
         ks: [usize; 2],
         budget: StartBudget,
-        evaluations: usize,
         best: &mut Best,
         progress: &mut dyn FnMut(&Progress),
     ) -> [StartRun; 2] {
+        let e0 = budget.e0;
         let (sender, receiver) = std::sync::mpsc::channel::<Relayed>();
         let mut merged = SideBySide {
             progress,
-            e0: evaluations,
-            latest: [evaluations; 2],
+            e0,
+            latest: [e0; 2],
             other_best: best.clone(),
         };
         let initial = best.clone();
@@ -136,8 +136,7 @@ impl Optimizer {
                     // The receiver lives until this thread is joined.
                     let _ = sender.send(Relayed::of(p));
                 };
-                let run =
-                    self.run_start(cx, ks[1], budget, evaluations, &mut other_best, &mut send);
+                let run = self.run_start(cx, ks[1], budget, &mut other_best, &mut send);
                 (run, other_best)
             });
             let mut forward = |p: &Progress| {
@@ -146,7 +145,7 @@ impl Optimizer {
                 }
                 merged.relay(0, &Relayed::of(p), p.best);
             };
-            let own = self.run_start(cx, ks[0], budget, evaluations, best, &mut forward);
+            let own = self.run_start(cx, ks[0], budget, best, &mut forward);
             // The other start's reports until it ends (its sender drops).
             while let Ok(r) = receiver.recv() {
                 merged.relay(1, &r, best);
@@ -156,7 +155,7 @@ impl Optimizer {
                 .unwrap_or_else(|e| std::panic::resume_unwind(e));
             (own, joined)
         });
-        let other = merge_alongside(&own, other, other_best, evaluations, best);
+        let other = merge_alongside(&own, other, other_best, e0, best);
         [own, other]
     }
 }

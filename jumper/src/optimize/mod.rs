@@ -1201,7 +1201,6 @@ impl Optimizer {
             && all_free
             && clock.evaluations == 0
             && starts > 1
-            && most > ALONGSIDE
             && rayon::current_num_threads() > 1;
         for k in 0..most {
             if side_by_side && k == ALONGSIDE {
@@ -1258,14 +1257,8 @@ impl Optimizer {
                     deadline: t0 + left,
                     eval_deadline: None,
                 };
-                let runs = self.run_side_by_side(
-                    &cx,
-                    [0, ALONGSIDE],
-                    budget,
-                    evaluations,
-                    &mut best,
-                    &mut progress,
-                );
+                let runs =
+                    self.run_side_by_side(&cx, [0, ALONGSIDE], budget, &mut best, &mut progress);
                 evaluations = runs[1].evaluations;
                 runs.into_iter().filter_map(|r| r.report).collect()
             } else {
@@ -1275,7 +1268,7 @@ impl Optimizer {
                     deadline,
                     eval_deadline,
                 };
-                let run = self.run_start(&cx, k, budget, evaluations, &mut best, &mut progress);
+                let run = self.run_start(&cx, k, budget, &mut best, &mut progress);
                 evaluations = run.evaluations;
                 run.report.into_iter().collect()
             };
@@ -1351,7 +1344,6 @@ impl Optimizer {
         cx: &StartContext,
         k: usize,
         budget: StartBudget,
-        evaluations: usize,
         best: &mut Best,
         mut progress: &mut dyn FnMut(&Progress),
     ) -> StartRun {
@@ -1364,7 +1356,7 @@ impl Optimizer {
             deadline,
             eval_deadline,
         } = budget;
-        let mut evaluations = evaluations;
+        let mut evaluations = e0;
         let phase = Phase::Start(k);
         let out_of_budget = |evals: usize| {
             stop.load(Ordering::Relaxed)
