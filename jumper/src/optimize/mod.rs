@@ -1163,7 +1163,11 @@ impl Optimizer {
         // keeps the heel off the floor is a jump of the real problem too,
         // which the single-shooting stage then refines with the ground on.
         // "Off the floor" means with a gap (`nlp::FloorClearance`): a heel
-        // that grazes the floor meets the ground torque's damper.
+        // that grazes the floor meets the ground torque's damper. The gap
+        // comes in at the closing stage: the path and the loose shooting
+        // stage search without it, as for no passive torques (with it
+        // from the start, 3 of 5 runs stopped at 0.2952-0.2986 m instead
+        // of 0.3006-0.3009 m; NOTES.md, session 9).
         // The single-shooting stage keeps the same gap (`local`): without
         // it, that stage let the heel sink back to 1e-6 rad above the floor,
         // where a 1e-3 N m change of a node makes it touch (a kink of the
@@ -1173,14 +1177,15 @@ impl Optimizer {
             .passive
             .ground
             .then_some(nlp::FloorClearance::DEFAULT);
-        let search = Problem::new(&ground_off(&p.base), c).with_floor_clearance(floor);
+        let search = Problem::new(&ground_off(&p.base), c);
+        let gapped = search.clone().with_floor_clearance(floor);
         let local = p.clone().with_floor_clearance(floor);
-        let shooting_form = if c.guess && c.shooting_pieces > 0 {
-            shooting::Shooting::new(&search, c.shooting_pieces)
+        let shooting_forms = if c.guess && c.shooting_pieces > 0 {
+            ShootingForms::new(&search, &gapped, c.shooting_pieces)
         } else {
             None
         };
-        let shoots = shooting_form.is_some();
+        let shoots = shooting_forms.is_some();
         let all_free = p.dim() == CURVES.len() * NODES;
         let starts = if c.guess { c.starts } else { 1 };
         // Starts beyond `starts` while at least a quarter of the budget is left.
@@ -1190,7 +1195,7 @@ impl Optimizer {
             stop,
             search: &search,
             local: &local,
-            shooting_form: shooting_form.as_ref(),
+            shooting: shooting_forms.as_ref(),
             shoots,
             floor,
         };
@@ -1326,13 +1331,34 @@ struct StartBudget {
 struct StartContext<'a> {
     clock: &'a Clock,
     stop: &'a AtomicBool,
-    /// The problem of the search stages (ground torque off).
+    /// The problem of the search stages (ground torque off, no floor gap).
     search: &'a Problem,
     /// The problem of the single-shooting stage.
     local: &'a Problem,
-    shooting_form: Option<&'a shooting::Shooting<'a>>,
+    shooting: Option<&'a ShootingForms<'a>>,
     shoots: bool,
     floor: Option<nlp::FloorClearance>,
+}
+
+/// The two multiple-shooting forms of a shooting start, both of the
+/// problem with the ground torque off.
+struct ShootingForms<'a> {
+    /// The shooting stage's: loose defects, no floor gap.
+    search: shooting::Shooting<'a>,
+    /// The closing stage's: defects closed, the heel kept off the floor
+    /// by the gap (when the ground torque is on).
+    closing: shooting::Shooting<'a>,
+}
+
+impl<'a> ShootingForms<'a> {
+    /// `search` and `gapped` are the same problem, without and with the
+    /// floor gap.
+    fn new(search: &'a Problem, gapped: &'a Problem, pieces: usize) -> Option<Self> {
+        Some(ShootingForms {
+            search: shooting::Shooting::new(search, pieces)?,
+            closing: shooting::Shooting::new(gapped, pieces)?.closed(),
+        })
+    }
 }
 
 impl Optimizer {
@@ -1368,7 +1394,7 @@ impl Optimizer {
         // ones fit path k / 2 by single shooting (the previous method,
         // which copes better with the stiff ground torque); the best of
         // all wins.
-        let shooting = cx.shooting_form.filter(|_| k.is_multiple_of(2));
+        let shooting = cx.shooting.filter(|_| k.is_multiple_of(2));
         let path_index = match (shooting, shoots) {
             (Some(_), _) => guess::SHOOTING_PATHS[(k / 2) % guess::SHOOTING_PATHS.len()],
             (None, true) => k / 2,
@@ -1464,8 +1490,9 @@ impl Optimizer {
         // With locked curves the homotopy's jump is shot too: the
         // shooting form's rows are less curved than single shooting's,
         // where the homotopy's SQP stalls (NOTES.md, session 5).
-        let shooting_stage = shooting.or(if homotopy { cx.shooting_form } else { None });
-        if let Some(ms) = shooting_stage {
+        let shooting_stage = shooting.or(if homotopy { cx.shooting } else { None });
+        if let Some(forms) = shooting_stage {
+            let ms = &forms.search;
             // Multiple shooting from the path's (or the homotopy jump's)
             // states and torques, then the same with the defects closed,
             // then single shooting (below) from its nodes.
@@ -1529,10 +1556,11 @@ impl Optimizer {
             );
             // The closing stage: the defects held 100 times tighter,
             // from the shooting stage's point, so that the jump's own
-            // simulation stays near the shooting trajectory.
-            let closed = ms.closed();
+            // simulation stays near the shooting trajectory, and the heel
+            // off the floor by the gap.
+            let closed = &forms.closing;
             let (x, closing) = self.shoot(
-                &closed,
+                closed,
                 ShootFrom::States(ms.states(&x)),
                 &ms.settings(&x),
                 CLOSING_RADIUS,
