@@ -311,14 +311,30 @@ fn budgets_and_the_stop_flag_end_runs_cleanly() {
 /// by the unit tests of `optimize`.
 #[test]
 fn two_starts_run_side_by_side_under_a_time_budget() {
+    starts_run_side_by_side(&[], [Phase::Start(0), Phase::Start(2)]);
+}
+
+/// With locked curves (task 9), the first shooting start runs beside the
+/// homotopy start (start 1).
+#[test]
+fn with_locked_curves_the_homotopy_start_runs_alongside() {
+    starts_run_side_by_side(&["knee", "hip"], [Phase::Start(0), Phase::Start(1)]);
+}
+
+/// Runs the default problem for 2 s with `free` curves free (all if
+/// empty) and checks that `pair` ran side by side as one merged run.
+fn starts_run_side_by_side(free: &[&str], pair: [Phase; 2]) {
     if rayon::current_num_threads() < 2 {
         return; // one thread: the starts run one after another
     }
     let base = static_settings();
-    let config = OptimizeSettings {
+    let mut config = OptimizeSettings {
         budget_seconds: 2.0,
         ..OptimizeSettings::default()
     };
+    if !free.is_empty() {
+        config.free_curves = free.iter().map(|c| c.to_string()).collect();
+    }
     let mut seen: Vec<(usize, f64, f64)> = Vec::new();
     let r = Optimizer::with_config(&base, config)
         .unwrap()
@@ -327,7 +343,10 @@ fn two_starts_run_side_by_side_under_a_time_budget() {
             seen.push((p.evaluations, a.violation, a.height))
         });
     let phases: Vec<_> = r.phases.iter().map(|p| p.phase).collect();
-    assert_eq!(phases, [Phase::Start(0), Phase::Start(2)], "{:?}", r.phases);
+    assert_eq!(phases, pair, "{:?}", r.phases);
+    // Side by side, not one after the other: their times overlap.
+    let busy: f64 = r.phases.iter().map(|p| p.seconds).sum();
+    assert!(busy > 1.2 * r.seconds, "{busy} s in {} s", r.seconds);
     // The initial evaluation, then each start's own.
     let used: usize = r.phases.iter().map(|p| p.evaluations).sum();
     assert_eq!(r.evaluations, 1 + used);
@@ -347,6 +366,11 @@ fn two_starts_run_side_by_side_under_a_time_budget() {
         .summary
         .max_jump_height;
     assert_eq!(again, h);
+    if !free.is_empty() {
+        let s = &r.best.settings;
+        assert_eq!(s.controls.toe, base.controls.toe);
+        assert_eq!(s.controls.ankle, base.controls.ankle);
+    }
 }
 
 #[test]

@@ -30,9 +30,10 @@
 //! Jacobians of every constraint sample in parallel, damped BFGS) on the
 //! free numbers; it says why it stopped (`converged`, `trust_region`,
 //! a budget). A start after the first runs only while at least as much
-//! of the budget is left as the first used. With every curve free and a
-//! time budget only, the first two shooting starts run side by side on
-//! two threads (the SQP's serial QP solves leave the second core mostly
+//! of the budget is left as the first used. With a time budget only, the
+//! first shooting start runs side by side with another (the second
+//! shooting start, or with locked curves the homotopy start) on two
+//! threads (the SQP's serial QP solves leave the second core mostly
 //! idle), and the better wins. The squat is an unstable
 //! equilibrium: blind sampling of the node space collapses to falls, while a guess built from a motion starts
 //! among jumps. `method = "cmaes"`: CMA-ES ([`cmaes`], Hansen's default
@@ -137,9 +138,11 @@ pub struct OptimizeSettings {
     /// Starts (default 2): independent CMA-ES runs before the refinement;
     /// with the SQP method, guesses, a start after the first only while
     /// at least as much of the budget is left as the first used (extra
-    /// ones while a quarter of it is left). With every curve free, no
-    /// evaluation budget and two or more threads, the SQP method runs its
-    /// first two shooting starts side by side, each with the whole budget.
+    /// ones while a quarter of it is left). With no evaluation budget and
+    /// two or more threads, the SQP method runs its first two starts side
+    /// by side, each with the whole budget (with every curve free, the
+    /// first two shooting starts; with locked curves, the first shooting
+    /// start and the homotopy start).
     pub starts: usize,
     /// Population size (default 0: twice CMA-ES's `4 + 3 ln n`).
     pub population: usize,
@@ -1005,6 +1008,13 @@ enum ShootFrom<'a> {
 /// torques gave 0.2989-0.3003 m against 0.2950-0.3002 m for path 2 alone
 /// (NOTES.md, session 8, table T).
 const ALONGSIDE: usize = 2;
+/// The start that runs alongside the first when curves are locked (task
+/// 9): the homotopy start (start 1), not the second shooting start.
+/// Session 10 (30 s, three fd steps, interleaved with the sequential
+/// build): both torques feasible in 3 of 3 runs, median 0.1298 m, against
+/// 2 of 3 and 0.0976 m; ligaments median 0.1329 m against 0.1330 m, worst
+/// run 0.1298 m against 0.1068 m (NOTES.md, session 10, table W).
+const ALONGSIDE_LOCKED: usize = 1;
 /// Iterations of the path problem of a guess (each a few milliseconds).
 const PATH_ITERATIONS: usize = 150;
 /// Most starts of the SQP method when time is left after `starts`.
@@ -1199,16 +1209,20 @@ impl Optimizer {
             shoots,
             floor,
         };
-        // With all curves free, a time budget only and two threads, the
-        // first two shooting starts run side by side (see ALONGSIDE).
+        // With a time budget only and two threads, the first shooting
+        // start and its partner run side by side (see ALONGSIDE).
+        let partner = if all_free {
+            ALONGSIDE
+        } else {
+            ALONGSIDE_LOCKED
+        };
         let side_by_side = c.guess
             && shoots
-            && all_free
             && clock.evaluations == 0
             && starts > 1
             && rayon::current_num_threads() > 1;
         for k in 0..most {
-            if side_by_side && k == ALONGSIDE {
+            if side_by_side && k == partner {
                 continue;
             }
             if stop.load(Ordering::Relaxed) {
@@ -1232,11 +1246,15 @@ impl Optimizer {
             // A start's share of what is left: a shooting start counts
             // more (it needs the time; see SHOOTING_WEIGHT) unless nodes
             // are locked (task 9), where the other starts (the homotopy)
-            // count more: there the shooting iterates stay far outside the
-            // constraints (violation about 200 for 5000 evaluations), and
-            // only the homotopy has reached feasible jumps. Task 9 at 10000
-            // evaluations, three finite-difference steps: none feasible
-            // with equal shares, one (0.124 m) with these.
+            // count more. Task 9 at 10000 evaluations, three
+            // finite-difference steps, while the shooting stage still kept
+            // the floor gap: none feasible with equal shares, one (0.124 m)
+            // with these. Without the gap (session 9) the shooting start
+            // reaches feasible jumps too, but equal shares under a 30 s
+            // budget still lost (both torques median 0.1203 m against
+            // 0.1298 m side by side; session 10). Under a time budget the
+            // first pair runs side by side, so these shares split an
+            // evaluation budget and the starts after the pair.
             let weight = |j: usize| {
                 let shooting_start = shoots && j.is_multiple_of(2);
                 if shooting_start == all_free {
@@ -1263,7 +1281,7 @@ impl Optimizer {
                     eval_deadline: None,
                 };
                 let runs =
-                    self.run_side_by_side(&cx, [0, ALONGSIDE], budget, &mut best, &mut progress);
+                    self.run_side_by_side(&cx, [0, partner], budget, &mut best, &mut progress);
                 evaluations = runs[1].evaluations;
                 runs.into_iter().filter_map(|r| r.report).collect()
             } else {
