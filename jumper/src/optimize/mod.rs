@@ -42,10 +42,11 @@
 //! refinement. Results and their limits: `NOTES.md`.
 //!
 //! With the ground torque on, the path and the shooting run on the problem
-//! with it off (its kink spoils their linear models), and the SQP's rows
-//! keep the heel a small gap above the floor after the first 20 ms
-//! ([`nlp::FloorClearance`]): a heel that grazes the floor meets its
-//! damper, and the unstable squat grows that into another jump. Every
+//! with it off (its kink spoils their linear models), and from the
+//! closing stage on the SQP's rows keep the heel a small gap above the
+//! floor after the first 20 ms ([`nlp::FloorClearance`]): a heel that
+//! grazes the floor meets its damper, and the unstable squat grows that
+//! into another jump. Every
 //! candidate is still judged by the real problem, ground torque on.
 //!
 //! The search space is scaled: a node is `T / T0_ext` of its joint, bounded
