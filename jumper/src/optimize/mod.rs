@@ -1714,8 +1714,6 @@ struct Candidate {
     penalty: f64,
 }
 
-/// Assesses `candidate` (one simulation, as `jumper simulate`), keeps it
-/// if it beats the best, and reports the progress.
 /// Raises a phase's best feasible height (NaN: none yet) to `a`'s.
 fn raise_feasible(best_height: &mut f64, a: &Assessment) {
     if a.feasible() && (best_height.is_nan() || a.height > *best_height) {
@@ -1777,6 +1775,8 @@ fn ground_off(settings: &Settings) -> Settings {
     off
 }
 
+/// Assesses `candidate` (one simulation, as `jumper simulate`), keeps it
+/// if it beats the best, and reports the progress.
 fn consider(
     candidate: &Candidate,
     config: &OptimizeSettings,
