@@ -159,7 +159,8 @@ const SPEED_SCALE: f64 = 10.0;
 const SHORTEST_PUSH: f64 = 0.15;
 /// Largest countermovement amplitude, rad (the joint ranges bound it too).
 const DIP_LIMIT: f64 = 1.0;
-/// Extreme final speeds, rad/s (beyond every envelope's `omega_max`).
+/// Extreme final speeds, rad/s (beyond every extension `omega_max`;
+/// flexion speeds capped at 10 rad/s).
 const SPEED_LIMITS: (f64, f64) = (-35.0, 10.0);
 
 fn encode(path: &Path) -> DVector<f64> {
@@ -221,7 +222,7 @@ fn path_response(
 
 /// The guess's starting paths: the push-off starting at different times
 /// and reaching different final speeds, without a countermovement or
-/// (starts 3 and 5) with one (the dip free in the path problem).
+/// (paths 2 and 4) with one (the dip free in the path problem).
 pub fn start_path(k: usize, tf: f64) -> Path {
     let starts = [0.4, 0.2, 0.6, 0.0, 0.5, 0.3];
     let speeds = [1.0, 0.8, 1.2, 0.9, 0.7, 1.1];
@@ -247,7 +248,8 @@ pub fn start_path(k: usize, tf: f64) -> Path {
 /// (0.2996 m); the others stopped at 0.278-0.294 m.
 pub const SHOOTING_PATHS: [usize; 6] = [2, 0, 1, 4, 5, 3];
 
-/// The best path from `start` (the SQP on the path's nine numbers) and
+/// The best path from `start` (the SQP on the path's thirteen numbers,
+/// the dips held at zero for a path without one) and
 /// whether it converged.
 pub fn optimize_path(
     problem: &Problem,

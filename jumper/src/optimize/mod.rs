@@ -11,9 +11,9 @@
 //! - `F_N >= 0` and, if switched on, `|F_T| <= mu F_N`;
 //! - at the final time `|F_N| <= tol` and `|F_T| <= tol` (taking off);
 //! - the anatomical joint ranges of [`crate::summary::JOINT_RANGES`]
-//!   (hyperextension: knee, hip >= 0, ankle >= -50 degrees, toe <= 0 with
-//!   the ground torque off; flexion: ankle <= 45, knee <= 145, hip <= 130,
-//!   toe >= -70);
+//!   (extension: toe >= -70, ankle >= -50, knee and hip >= 0 degrees, no
+//!   hyperextension; flexion: toe <= 0 with the ground torque off, the foot
+//!   does not rotate into the floor, ankle <= 45, knee <= 145, hip <= 130);
 //! - locked curves (and locked nodes) keep their values.
 //!
 //! # The method, and why
@@ -23,9 +23,12 @@
 //! fall, so `F(tf) = 0` by construction; its torques at the node times),
 //! then either a multiple-shooting stage from the path's states
 //! ([`shooting`]: the jump in 50 ms pieces, continuity as constraints, so
-//! the unstable squat does not spoil the linear models; even starts) or a
-//! Levenberg-Marquardt fit of the nodes so that the open-loop simulation
-//! follows the path ([`guess::track`]; odd starts), then a trust-region SQP
+//! the unstable squat does not spoil the linear models; even starts) or,
+//! for odd starts, a Levenberg-Marquardt fit of the nodes so that the
+//! open-loop simulation follows the path ([`guess::track`]) or, with
+//! locked curves, a homotopy from the free jump to the locked one (the
+//! SQP on all curves with the locked nodes as constraints), which is then
+//! shot too; then a trust-region SQP
 //! ([`sqp`], S-l-infinity-QP by a dense interior-point method, [`qp`], forward-difference
 //! Jacobians of every constraint sample in parallel, damped BFGS) on the
 //! free numbers; it says why it stopped (`converged`, `trust_region`,
@@ -41,10 +44,12 @@
 //! ranking of Takahama & Sakai (2006, 2010), `starts` starts and a
 //! refinement. Results and their limits: `NOTES.md`.
 //!
-//! With the ground torque on, the path and the shooting run on the problem
-//! with it off (its kink spoils their linear models), and from the
-//! closing stage on the SQP's rows keep the heel a small gap above the
-//! floor after the first 20 ms ([`nlp::FloorClearance`]): a heel that
+//! With the ground torque on, a shooting start's path and the loose
+//! shooting stage run on the problem with it off and no gap (its kink
+//! spoils their linear models), and from the closing stage on (and in the
+//! homotopy, which runs with the ground on) the SQP's rows keep the heel a
+//! small gap above the floor after the first 20 ms
+//! ([`nlp::FloorClearance`]): a heel that
 //! grazes the floor meets its damper, and the unstable squat grows that
 //! into another jump. Every
 //! candidate is still judged by the real problem, ground torque on.
@@ -387,7 +392,7 @@ impl fmt::Display for StopReason {
 pub enum Phase {
     /// The evaluation of the input settings.
     Initial,
-    /// Global CMA-ES start `k` (0-based).
+    /// Start `k` (0-based) of either method.
     Start(usize),
     /// The local refinement from the best point.
     Refine,
@@ -457,7 +462,8 @@ pub struct OptimizeResult {
     /// Why the run stopped: a budget, the flag, or the refinement's own
     /// convergence reason.
     pub stop: StopReason,
-    /// Whether the refinement phase converged (tolerance or stagnation).
+    /// Whether the refinement phase converged (CMA-ES: tolerance or
+    /// stagnation), or the phase that found the best (SQP).
     pub converged: bool,
     pub phases: Vec<PhaseReport>,
 }
@@ -999,8 +1005,8 @@ enum ShootFrom<'a> {
     States(Vec<crate::simulate::State>),
 }
 
-/// The start that runs alongside the first (on another thread) when all
-/// curves are free and only time is budgeted: the second shooting start
+/// The start that runs alongside the first (on another thread) when every
+/// node is free and only time is budgeted: the second shooting start
 /// (path `SHOOTING_PATHS[1]`). Alone, a start keeps little more than one
 /// core busy (its QP solves are serial: 114 % CPU for a 22 s run on two
 /// cores), so the pair takes 27.5-28.4 s of a 30 s budget at 192 % CPU.
@@ -1039,10 +1045,13 @@ const SHOOTING_RADIUS: f64 = 0.05;
 /// Initial trust radius of the closing stage: it starts next to its
 /// answer (the steps at the end of the shooting stage are 2e-3 ... 1e-2).
 const CLOSING_RADIUS: f64 = 0.01;
-/// Weight of a shooting start in the split of the budget (the others 1),
-/// with every node free (with locked curves, of the other starts): the first shooting start is the one that reaches
-/// the collocation optimum's basin, so it gets 4 of the first two starts'
-/// 5 shares (24 s of 30; was 2 of 3). Not separately measured: with the
+/// Weight of a shooting start in the split of the budget (the others 1;
+/// with locked curves, the weight of the other starts): the first
+/// shooting start is the one that reaches the collocation optimum's
+/// basin, so it got 4 of the first two starts' 5 shares (24 s of 30; was
+/// 2 of 3). Since session 8 the first pair runs side by side under a time
+/// budget, so the shares split an evaluation budget (or one thread's
+/// time) and the starts after the pair. Not separately measured: with the
 /// other session-4 changes, none 0.2808 -> 0.2981 m in 30 s (loads 3 and
 /// 1.7).
 const SHOOTING_WEIGHT: f64 = 4.0;
@@ -1115,10 +1124,12 @@ impl Optimizer {
 impl Optimizer {
     /// The SQP method: for each start, a constructive inverse-dynamics
     /// guess ([`guess`]) refined by the trust-region SQP ([`sqp`]) on the
-    /// free numbers. With locked curves, the guess is first carried by the
-    /// SQP on all curves, with the locked nodes as equality constraints
-    /// (a homotopy from the free jump to the locked one), then refined on
-    /// the free ones.
+    /// free numbers, through a multiple-shooting stage (even starts) or a
+    /// tracking fit (odd starts). With locked curves, the odd starts'
+    /// guess is first carried by the SQP on all curves, with the locked
+    /// nodes as equality constraints (a homotopy from the free jump to
+    /// the locked one), then shot and refined on the free ones. Under a
+    /// time budget the first pair of starts runs side by side.
     fn run_sqp(&self, stop: &AtomicBool, mut progress: impl FnMut(&Progress)) -> OptimizeResult {
         let p = &self.problem;
         let c = &p.config;
@@ -1198,6 +1209,7 @@ impl Optimizer {
         };
         let shoots = shooting_forms.is_some();
         let all_free = p.dim() == CURVES.len() * NODES;
+        let curves_locked = CURVES.iter().any(|n| !c.free_curves.iter().any(|f| f == n));
         let starts = if c.guess { c.starts } else { 1 };
         // Starts beyond `starts` while at least a quarter of the budget is left.
         let most = if c.guess { starts.max(EXTRA_STARTS) } else { 1 };
@@ -1211,19 +1223,28 @@ impl Optimizer {
             floor,
         };
         // With a time budget only and two threads, the first shooting
-        // start and its partner run side by side (see ALONGSIDE).
+        // start and its partner run side by side (see ALONGSIDE and
+        // ALONGSIDE_LOCKED); with only some nodes of free curves locked,
+        // one after another (not measured side by side). With the pose or
+        // duration free there is no shooting stage, and no pair.
         let partner = if all_free {
-            ALONGSIDE
+            Some(ALONGSIDE)
+        } else if curves_locked {
+            Some(ALONGSIDE_LOCKED)
         } else {
-            ALONGSIDE_LOCKED
+            None
         };
-        let side_by_side = c.guess
-            && shoots
-            && clock.evaluations == 0
-            && starts > 1
-            && rayon::current_num_threads() > 1;
+        let pair = partner
+            .filter(|_| {
+                c.guess
+                    && shoots
+                    && clock.evaluations == 0
+                    && starts > 1
+                    && rayon::current_num_threads() > 1
+            })
+            .map(|j| [0, j]);
         for k in 0..most {
-            if side_by_side && k == partner {
+            if pair.is_some_and(|[_, j]| k == j) {
                 continue;
             }
             if stop.load(Ordering::Relaxed) {
@@ -1245,7 +1266,7 @@ impl Optimizer {
                 break;
             }
             // A start's share of what is left: a shooting start counts
-            // more (it needs the time; see SHOOTING_WEIGHT) unless nodes
+            // more (it needs the time; see SHOOTING_WEIGHT) unless curves
             // are locked (task 9), where the other starts (the homotopy)
             // count more. Task 9 at 10000 evaluations, three
             // finite-difference steps, while the shooting stage still kept
@@ -1258,7 +1279,7 @@ impl Optimizer {
             // evaluation budget and the starts after the pair.
             let weight = |j: usize| {
                 let shooting_start = shoots && j.is_multiple_of(2);
-                if shooting_start == all_free {
+                if shooting_start != curves_locked {
                     SHOOTING_WEIGHT
                 } else {
                     1.0
@@ -1272,7 +1293,9 @@ impl Optimizer {
             } else {
                 None
             };
-            let reports: Vec<PhaseReport> = if k == 0 && side_by_side {
+            let reports: Vec<PhaseReport> = if k == 0
+                && let Some(pair) = pair
+            {
                 // Both with the whole budget: each runs about as fast as
                 // alone, and the skip rule below ends the run after them.
                 let budget = StartBudget {
@@ -1281,8 +1304,7 @@ impl Optimizer {
                     deadline: t0 + left,
                     eval_deadline: None,
                 };
-                let runs =
-                    self.run_side_by_side(&cx, [0, partner], budget, &mut best, &mut progress);
+                let runs = self.run_side_by_side(&cx, pair, budget, &mut best, &mut progress);
                 evaluations = runs[1].evaluations;
                 runs.into_iter().filter_map(|r| r.report).collect()
             } else {
@@ -1410,9 +1432,9 @@ impl Optimizer {
         };
         // With multiple shooting on, the starts alternate: even starts
         // shoot from the paths in the order of `SHOOTING_PATHS`, odd
-        // ones fit path k / 2 by single shooting (the previous method,
-        // which copes better with the stiff ground torque); the best of
-        // all wins.
+        // ones fit path k / 2 by single shooting (all curves free; the
+        // previous method) or run the homotopy from it (locked curves);
+        // the best of all wins.
         let shooting = cx.shooting.filter(|_| k.is_multiple_of(2));
         let path_index = match (shooting, shoots) {
             (Some(_), _) => guess::SHOOTING_PATHS[(k / 2) % guess::SHOOTING_PATHS.len()],

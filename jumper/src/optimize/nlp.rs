@@ -58,7 +58,8 @@ pub struct Rows<'a> {
 /// `toe <= -clearance(t)`.
 ///
 /// With the ground torque on, the search stages run on the problem with it
-/// off ([`super::Optimizer`]), whose optimum lets the heel graze the floor
+/// off and without the gap ([`super::Optimizer`]; the gap comes in at the
+/// closing stage, session 9), whose optimum lets the heel graze the floor
 /// inside the angle tolerance (the no-passive optimum touches it twice, at
 /// +4e-5 rad). With the ground torque on, each graze meets the floor's
 /// damper (300 N m s/rad times the heel's speed: about 20 N m for a few

@@ -32,8 +32,9 @@ pub struct Problem {
     scale: Vec<f64>,
     lower: Vec<f64>,
     upper: Vec<f64>,
-    /// A gap the heel keeps above the floor in this problem's rows (the
-    /// optimizer's search with the ground torque on), or `None`.
+    /// A gap the heel keeps above the floor in this problem's rows (with
+    /// the ground torque on: the closing and single-shooting stages and
+    /// the homotopy), or `None`.
     pub floor: Option<FloorClearance>,
 }
 
