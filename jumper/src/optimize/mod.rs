@@ -49,9 +49,8 @@
 //! spoils their linear models), and from the closing stage on (and in the
 //! homotopy, which runs with the ground on) the SQP's rows keep the heel a
 //! small gap above the floor after the first 20 ms
-//! ([`nlp::FloorClearance`]): a heel that
-//! grazes the floor meets its damper, and the unstable squat grows that
-//! into another jump. Every
+//! ([`nlp::FloorClearance`]): a heel that grazes the floor meets its
+//! damper, and the unstable squat grows that into another jump. Every
 //! candidate is still judged by the real problem, ground torque on.
 //!
 //! The search space is scaled: a node is `T / T0_ext` of its joint, bounded
@@ -254,6 +253,13 @@ impl OptimizeSettings {
             free_curves: vec!["knee".into(), "hip".into()],
             ..Self::default()
         }
+    }
+
+    /// The indices (into [`CURVES`]) of the curves not in `free_curves`.
+    pub fn locked_curves(&self) -> Vec<usize> {
+        (0..CURVES.len())
+            .filter(|j| !self.free_curves.iter().any(|n| n == CURVES[*j]))
+            .collect()
     }
 
     /// Checks every value (the settings loader calls this).
@@ -1209,7 +1215,7 @@ impl Optimizer {
         };
         let shoots = shooting_forms.is_some();
         let all_free = p.dim() == CURVES.len() * NODES;
-        let curves_locked = CURVES.iter().any(|n| !c.free_curves.iter().any(|f| f == n));
+        let curves_locked = !c.locked_curves().is_empty();
         let starts = if c.guess { c.starts } else { 1 };
         // Starts beyond `starts` while at least a quarter of the budget is left.
         let most = if c.guess { starts.max(EXTRA_STARTS) } else { 1 };
@@ -1461,9 +1467,7 @@ impl Optimizer {
         };
         let mut phase_best_height = f64::NAN;
         let mut generation = 0usize;
-        let locked: Vec<usize> = (0..CURVES.len())
-            .filter(|j| !c.free_curves.iter().any(|n| n == CURVES[*j]))
-            .collect();
+        let locked = c.locked_curves();
         let mut start_settings = if c.guess { guessed } else { p.base.clone() };
         let homotopy = !locked.is_empty() && c.guess && shooting.is_none();
         if homotopy {
