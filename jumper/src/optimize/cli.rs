@@ -24,6 +24,9 @@ pub const EXIT_INFEASIBLE: u8 = 3;
 pub struct OptimizeArgs {
     /// The settings file to start from (its optional [optimize] table sets
     /// the problem; its nodes are the initial guess).
+    // clap prints this doc as `--help`, where `[optimize]` is the TOML
+    // table's name; rustdoc would read it as a link.
+    #[allow(rustdoc::broken_intra_doc_links)]
     #[arg(long, short = 's', value_name = "FILE")]
     pub settings: PathBuf,
     /// Where to write the best settings (atomically). Default: FILE's name
