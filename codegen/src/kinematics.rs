@@ -15,7 +15,7 @@ use model_dsl::{Expr as AstExpr, Func, GROUND, Model, Vec2 as AstVec2};
 
 use crate::expr::{ExprPool, Id, Sym};
 
-/// quarter * pi/2 + sum_k turns[k] * theta_k.
+/// `quarter * pi/2 + sum_k turns[k] * theta_k`.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub struct Angle {
     pub quarter: u8,
