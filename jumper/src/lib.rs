@@ -5,6 +5,7 @@
 //! The equations of motion are generated from `models/jumper.model` at build
 //! time ([`eom`]).
 
+pub mod activation;
 pub mod cli;
 pub mod eom;
 pub mod optimize;

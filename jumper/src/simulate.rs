@@ -312,6 +312,15 @@ impl Jumper {
         (self.udot(&eom, &actuator, &passive), actuator, passive)
     }
 
+    /// The accelerations u' at `(q, u)` under actuator torques other than
+    /// the settings file's curves (N m, positive in extension), the passive
+    /// torques added: the skeleton for other actuator models
+    /// ([`crate::activation`]). NaN if M is not positive definite.
+    pub fn accelerations_under(&self, q: &Joints, u: &Joints, actuator: &Joints) -> Joints {
+        let eom = self.model.eom(q, u);
+        self.udot(&eom, actuator, &self.passive_torques(q, u))
+    }
+
     /// The normal (vertical) ground force F_N at `(t, y)`, N.
     pub fn normal_force(&self, t: f64, y: &State) -> f64 {
         self.evaluate(t, y).ground_force.y
@@ -639,7 +648,7 @@ pub struct SimError {
 }
 
 impl SimError {
-    fn new(kind: SimErrorKind, t: f64) -> Self {
+    pub(crate) fn new(kind: SimErrorKind, t: f64) -> Self {
         SimError {
             kind,
             t,

@@ -1,0 +1,67 @@
+//! A settings file's jump with activation dynamics (seed Eq. 3) between its
+//! torque curves and the joints (`jumper::activation`), next to the jump the
+//! lab simulates (instant torques), for a few time constants: how much the
+//! lag of real muscle costs a hand-made push-off.
+//!
+//! ```sh
+//! cargo run --release -p jumper --example activation -- jumper/examples/settings/task1-no-passive.toml
+//! ```
+//!
+//! The peak torques are the most the optimizer's envelopes allow (1.4 T0),
+//! so a curve above a peak is clipped there (the first line says how many
+//! nodes are); the time constants are illustrative, not fitted to a muscle.
+
+use jumper::activation::{ActivationDynamics, PeakTorques, simulate_activated};
+use jumper::optimize::Envelopes;
+use jumper::settings::Settings;
+use jumper::simulate::{Jumper, SimOptions, simulate_jumper};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let path = std::env::args().nth(1).unwrap_or_else(|| {
+        format!(
+            "{}/examples/settings/task1-no-passive.toml",
+            env!("CARGO_MANIFEST_DIR")
+        )
+    });
+    let settings = Settings::load(&path)?;
+    let jumper = Jumper::new(&settings)?;
+    let options = SimOptions::default();
+    let torque_driven = simulate_jumper(&jumper, &options)?;
+    let peaks = PeakTorques::of_envelopes(&Envelopes::DEFAULT);
+    let c = &settings.controls;
+    let clipped = [&c.toe, &c.ankle, &c.knee, &c.hip]
+        .iter()
+        .enumerate()
+        .map(|(j, nodes)| {
+            let (ext, flex) = (peaks.extension[j], peaks.flexion[j]);
+            nodes.iter().filter(|&&t| t > ext || -t > flex).count()
+        })
+        .sum::<usize>();
+    println!("{path}: {clipped} of 40 nodes above their generator's peak (clipped)");
+    println!("| tau_rise (ms) | tau_fall (ms) | jump height at tf (m) | right-hand sides |");
+    println!("|---|---|---|---|");
+    let s = &torque_driven.summary;
+    let height = jumper.jump_height(s.final_height, s.final_vertical_velocity);
+    let evals = torque_driven.stats.rhs_evals;
+    println!("| 0 (the lab's torques) | 0 | {height:.4} | {evals} |");
+    for (rise, fall) in [
+        (0.1e-3, 0.1e-3),
+        (5e-3, 20e-3),
+        (10e-3, 50e-3),
+        (20e-3, 200e-3),
+    ] {
+        let dynamics = ActivationDynamics {
+            tau_rise: rise,
+            tau_fall: fall,
+        };
+        let run = simulate_activated(&jumper, dynamics, peaks, &options)?;
+        println!(
+            "| {} | {} | {:.4} | {} |",
+            rise * 1e3,
+            fall * 1e3,
+            run.jump_height,
+            run.rhs_evals
+        );
+    }
+    Ok(())
+}
