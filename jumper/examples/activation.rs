@@ -7,13 +7,14 @@
 //! cargo run --release -p jumper --example activation -- jumper/examples/settings/task1-no-passive.toml
 //! ```
 //!
-//! The peak torques are the most the optimizer's envelopes allow (1.4 T0),
-//! so a curve above a peak is clipped there (the first line says how many
-//! nodes are); the time constants are illustrative, not fitted to a muscle.
+//! The peak torques are the most the file's envelopes allow (`[optimize.envelope]`,
+//! by default 1.4 T0 of `Envelopes::DEFAULT`), so a curve above a peak is
+//! clipped there (the first line counts the nodes above); the time
+//! constants are illustrative, not fitted to a muscle.
 
 use jumper::activation::{ActivationDynamics, PeakTorques, simulate_activated};
-use jumper::optimize::Envelopes;
-use jumper::settings::Settings;
+use jumper::optimize::envelope;
+use jumper::settings::{NODES, Settings};
 use jumper::simulate::{Jumper, SimOptions, simulate_jumper};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -27,7 +28,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let jumper = Jumper::new(&settings)?;
     let options = SimOptions::default();
     let torque_driven = simulate_jumper(&jumper, &options)?;
-    let peaks = PeakTorques::of_envelopes(&Envelopes::DEFAULT);
+    let peaks = PeakTorques::of_envelopes(&envelope::of_settings(&settings).0);
     let c = &settings.controls;
     let clipped = [&c.toe, &c.ankle, &c.knee, &c.hip]
         .iter()
@@ -37,7 +38,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             nodes.iter().filter(|&&t| t > ext || -t > flex).count()
         })
         .sum::<usize>();
-    println!("{path}: {clipped} of 40 nodes above their generator's peak (clipped)");
+    let total = 4 * NODES;
+    println!("{path}: {clipped} of {total} nodes above their generator's peak (clipped)");
     println!("| tau_rise (ms) | tau_fall (ms) | jump height at tf (m) | right-hand sides |");
     println!("|---|---|---|---|");
     let s = &torque_driven.summary;

@@ -13,9 +13,11 @@
 //! fraction of each generator's peak torque `T0` the curve asks for
 //! (`x_ext = clamp(T / T0_ext, 0, 1)`, `x_flex = clamp(-T / T0_flex, 0, 1)`),
 //! so with instant activation (`tau -> 0`) the jump is the torque-driven one.
-//! The peaks default to the most the optimizer's envelopes allow
-//! ([`PeakTorques::of_envelopes`] of
-//! [`crate::optimize::envelope::Envelopes::DEFAULT`], cited in `SOURCES.md`).
+//! [`PeakTorques::of_envelopes`] takes the peaks from the optimizer's
+//! envelopes (the most each allows, `E T0`; defaults cited in `SOURCES.md`).
+//! The peak is part of the model, not only a clip: Eq. 3's rise is faster at
+//! high excitation, so the same curve with larger peaks (smaller `x`) lags
+//! more.
 //!
 //! What it shows about the design: the eight activations are states next to
 //! the jumper's eight, in one [`OdeProblem`] whose skeleton is the lab's
@@ -25,7 +27,7 @@
 //! A Hill-type muscle (seed Eq. 2) adds its fibre lengths as states the same
 //! way, with its tendon force times a moment arm in place of `T0 a`.
 
-use integrators::{Atol, Method, OdeProblem, Options, Output, solve_ivp};
+use integrators::{Atol, FailureKind, Method, OdeProblem, Options, Output, solve_ivp};
 use nalgebra::{Const, SVector};
 
 use crate::eom::NQ;
@@ -64,16 +66,30 @@ pub struct PeakTorques {
 }
 
 impl PeakTorques {
-    /// The largest torque each envelope allows anywhere: `E T0`, its
-    /// eccentric asymptote (reached when the joint is forced the other way),
-    /// so no jump inside the envelopes, an optimum's included, is clipped.
+    /// The largest torque each envelope allows anywhere
+    /// ([`Envelopes::peak`]: `E T0`, the eccentric asymptote, reached only
+    /// when the joint is forced the other way), so no jump inside the
+    /// envelopes, an optimum's included, is clipped.
     pub fn of_envelopes(e: &Envelopes) -> Self {
-        let joints = [e.toe, e.ankle, e.knee, e.hip];
-        let peak = |t0: f64| e.eccentric_ratio * t0;
         PeakTorques {
-            extension: Joints::from_fn(|j, _| peak(joints[j].extension_t0)),
-            flexion: Joints::from_fn(|j, _| peak(joints[j].flexion_t0)),
+            extension: Joints::from_fn(|j, _| e.peak(j).0),
+            flexion: Joints::from_fn(|j, _| e.peak(j).1),
         }
+    }
+
+    /// An error naming the first peak that is not a positive number.
+    fn validate(&self) -> Result<(), String> {
+        for (side, peaks) in [("extension", &self.extension), ("flexion", &self.flexion)] {
+            for (j, &p) in peaks.iter().enumerate() {
+                if !(p.is_finite() && p > 0.0) {
+                    let joint = crate::settings::CURVES[j];
+                    return Err(format!(
+                        "the {joint}'s {side} peak torque is {p} N m: it must be a positive number"
+                    ));
+                }
+            }
+        }
+        Ok(())
     }
 }
 
@@ -124,7 +140,7 @@ impl<'a> ActivatedJumper<'a> {
         self.peaks.extension.component_mul(&ext) - self.peaks.flexion.component_mul(&flex)
     }
 
-    /// The skeleton's part of a state.
+    /// The skeleton's part of a state (q, then u).
     pub fn skeleton(y: &ActivatedState) -> State {
         y.fixed_rows::<NY>(0).into_owned()
     }
@@ -161,8 +177,11 @@ pub struct ActivatedRun {
     pub rhs_evals: usize,
 }
 
-/// Simulates `jumper` over its duration with activation dynamics, with
-/// Radau and the tolerances of `options` (absolute on every state).
+/// Simulates `jumper` over its duration with activation dynamics: Radau
+/// with RADAU5's default tuning (not the lab's second-order structure,
+/// which assumes the eight skeleton states are the whole state), `rtol`
+/// and `atol` of `options` on every state; the other options do not apply.
+/// Errors keep the failure time; no partial samples (there are none).
 pub fn simulate_activated(
     jumper: &Jumper,
     dynamics: ActivationDynamics,
@@ -170,12 +189,15 @@ pub fn simulate_activated(
     options: &SimOptions,
 ) -> Result<ActivatedRun, SimError> {
     let invalid = |m: String| SimError::new(SimErrorKind::InvalidOptions(m), 0.0);
+    let duration = jumper.duration();
+    crate::simulate::check_options(options, duration)?;
     if !(dynamics.tau_rise > 0.0 && dynamics.tau_fall > 0.0) {
         return Err(invalid(format!(
             "activation time constants must be positive (rise {} s, fall {} s)",
             dynamics.tau_rise, dynamics.tau_fall
         )));
     }
+    peaks.validate().map_err(invalid)?;
     let mut ode = ActivatedJumper::new(jumper, dynamics, peaks);
     let y0 = ode.initial_state();
     let integrator_options = Options {
@@ -185,7 +207,6 @@ pub fn simulate_activated(
         h_max: None,
         max_steps: options.max_steps,
     };
-    let duration = jumper.duration();
     let solution = solve_ivp(
         Method::Radau5,
         &mut ode,
@@ -196,11 +217,20 @@ pub fn simulate_activated(
         Output::Times(vec![duration]),
         &mut [],
     )
-    .map_err(|f| SimError::new(SimErrorKind::Integration(f.kind), f.t))?;
-    let final_state = *solution
-        .y
-        .last()
-        .ok_or_else(|| invalid("the integrator returned no state".into()))?;
+    .map_err(|f| {
+        let kind = match f.kind {
+            FailureKind::InvalidInput(m) => SimErrorKind::InvalidOptions(m.to_string()),
+            kind => SimErrorKind::Integration(kind),
+        };
+        SimError::new(kind, f.t)
+    })?;
+    let Some(&final_state) = solution.y.last() else {
+        // `Output::Times([duration])` records the end of a finished solve.
+        return Err(SimError::new(
+            SimErrorKind::Integration(FailureKind::InvalidInput("no output at the end")),
+            duration,
+        ));
+    };
     let y = ActivatedJumper::skeleton(&final_state);
     let q = y.fixed_rows::<NQ>(0).into_owned();
     let u = y.fixed_rows::<NQ>(NQ).into_owned();

@@ -683,7 +683,7 @@ impl fmt::Display for SimError {
 impl std::error::Error for SimError {}
 
 /// Checks the options, naming the bad one.
-fn check_options(options: &SimOptions, duration: f64) -> Result<(), SimError> {
+pub(crate) fn check_options(options: &SimOptions, duration: f64) -> Result<(), SimError> {
     let bad = |m: String| Err(SimError::new(SimErrorKind::InvalidOptions(m), 0.0));
     for (name, v) in [("rtol", options.rtol), ("atol", options.atol)] {
         if !(v.is_finite() && v > 0.0) {
