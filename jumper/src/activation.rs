@@ -6,12 +6,12 @@
 //!
 //! ```text
 //! a' = (x^2 - x a) / tau_rise + (x - a) / tau_fall,   0 <= x, a <= 1,
-//! T  = T0_ext a_ext - T0_flex a_flex                   (N m, positive in extension)
+//! T  = P_ext a_ext - P_flex a_flex                     (N m, positive in extension)
 //! ```
 //!
 //! The excitations come from the settings file's torque curves, as the
-//! fraction of each generator's peak torque `T0` the curve asks for
-//! (`x_ext = clamp(T / T0_ext, 0, 1)`, `x_flex = clamp(-T / T0_flex, 0, 1)`),
+//! fraction of each generator's peak torque `P` the curve asks for
+//! (`x_ext = clamp(T / P_ext, 0, 1)`, `x_flex = clamp(-T / P_flex, 0, 1)`),
 //! so with instant activation (`tau -> 0`) the jump is the torque-driven one.
 //! [`PeakTorques::of_envelopes`] takes the peaks from the optimizer's
 //! envelopes (the most each allows, `E T0`; defaults cited in `SOURCES.md`).
@@ -25,7 +25,7 @@
 //! torques, the SPD solve), and the project's Radau integrates them (fast
 //! activation makes them stiff).
 //! A Hill-type muscle (seed Eq. 2) adds its fibre lengths as states the same
-//! way, with its tendon force times a moment arm in place of `T0 a`.
+//! way, with its tendon force times a moment arm in place of `P a`.
 
 use integrators::{Atol, FailureKind, Method, OdeProblem, Options, Output, solve_ivp};
 use nalgebra::{Const, SVector};
