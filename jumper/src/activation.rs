@@ -32,7 +32,7 @@ use nalgebra::{Const, SVector};
 
 use crate::eom::NQ;
 use crate::optimize::envelope::Envelopes;
-use crate::simulate::{Joints, NY, State};
+use crate::simulate::{Joints, NY, State, split};
 use crate::simulate::{Jumper, SimError, SimErrorKind, SimOptions};
 
 /// States: q and u (as [`State`]), then the extensor activations of the
@@ -152,8 +152,7 @@ impl OdeProblem<Const<N_STATES>> for ActivatedJumper<'_> {
     }
 
     fn rhs(&mut self, t: f64, y: &ActivatedState, dy: &mut ActivatedState) {
-        let q = y.fixed_rows::<NQ>(0).into_owned();
-        let u = y.fixed_rows::<NQ>(NQ).into_owned();
+        let (q, u) = split(&Self::skeleton(y));
         let udot = self.jumper.accelerations_under(&q, &u, &self.torques(y));
         dy.fixed_rows_mut::<NQ>(0).copy_from(&u);
         dy.fixed_rows_mut::<NQ>(NQ).copy_from(&udot);
@@ -231,9 +230,7 @@ pub fn simulate_activated(
             duration,
         ));
     };
-    let y = ActivatedJumper::skeleton(&final_state);
-    let q = y.fixed_rows::<NQ>(0).into_owned();
-    let u = y.fixed_rows::<NQ>(NQ).into_owned();
+    let (q, u) = split(&ActivatedJumper::skeleton(&final_state));
     let terms = jumper.model().state_terms(&q, &u);
     Ok(ActivatedRun {
         final_state,

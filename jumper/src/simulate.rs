@@ -351,7 +351,7 @@ impl Jumper {
 // Always inlined: as a call (which LLVM chose for the output samples) the
 // two vectors go through memory.
 #[inline(always)]
-fn split(y: &State) -> (Joints, Joints) {
+pub(crate) fn split(y: &State) -> (Joints, Joints) {
     (
         y.fixed_rows::<NQ>(0).into_owned(),
         y.fixed_rows::<NQ>(NQ).into_owned(),

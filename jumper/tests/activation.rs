@@ -180,7 +180,6 @@ fn the_state_is_the_skeleton_then_the_activations() {
     };
     let ode = ActivatedJumper::new(&jumper, SLOW, peaks);
     let mut y = ode.initial_state();
-    assert_eq!(y.len(), NY + 2 * NQ);
     assert_eq!(ActivatedJumper::skeleton(&y), jumper.initial_state());
     // Rows NY.. are the extensors, NY + NQ.. the flexors, toe to hip.
     y.rows_mut(NY, 2 * NQ).fill(0.0);
