@@ -14,13 +14,13 @@ use serde::Serialize;
 
 use crate::eom::Model;
 use crate::optimize::envelope::{self, Excursion};
-use crate::settings::{Pose, Settings};
+use crate::settings::{MAX_POSE_DEG, Pose, Settings};
 use crate::simulate::{
     self, DEFAULT_ATOL, DEFAULT_OUTPUT_STEP, DEFAULT_RTOL, Integrator, IntegratorStats, Jumper,
     SimError, SimOptions, SimResult,
 };
 use crate::statics;
-use crate::summary::Summary;
+use crate::summary::{JOINT_RANGES, Summary};
 
 /// `jumper optimize` (issue 6) lives with the optimizer.
 pub use crate::optimize::cli::{OptimizeArgs, run_optimize};
@@ -98,6 +98,23 @@ pub fn run_init(args: &InitArgs) -> ExitCode {
         knee: args.knee,
         hip: args.hip,
     };
+    for (flag, deg) in [
+        ("ankle", pose.ankle),
+        ("knee", pose.knee),
+        ("hip", pose.hip),
+    ] {
+        if !deg.is_finite() || deg.abs() > MAX_POSE_DEG {
+            return fail(
+                EXIT_USAGE,
+                &format!(
+                    "--{flag} {deg}: a joint angle is between -{MAX_POSE_DEG} and {MAX_POSE_DEG} degrees"
+                ),
+            );
+        }
+    }
+    for w in pose_warnings(&pose) {
+        eprintln!("warning: {w}");
+    }
     let settings =
         match statics::initial_settings(&Model::default(), pose, args.ground, args.ligament) {
             Ok(s) => s,
@@ -121,10 +138,31 @@ pub fn run_init(args: &InitArgs) -> ExitCode {
             Err(e) => fail(EXIT_USAGE, &e.to_string()),
         },
         None => {
-            print!("{}", settings.to_toml_string());
+            print_out(&settings.to_toml_string());
             ExitCode::SUCCESS
         }
     }
+}
+
+/// A sentence for each pose angle outside its joint's anatomical range
+/// ([`JOINT_RANGES`]): allowed (the lab may explore it), but the summary
+/// will report the joint past its limit from t = 0.
+fn pose_warnings(pose: &Pose) -> Vec<String> {
+    [
+        ("ankle", pose.ankle),
+        ("knee", pose.knee),
+        ("hip", pose.hip),
+    ]
+    .into_iter()
+    .zip(&JOINT_RANGES[1..])
+    .filter(|((_, deg), r)| *deg < r.extension_deg || *deg > r.flexion_deg)
+    .map(|((joint, deg), r)| {
+        format!(
+            "the {joint} at {deg} degrees is outside its anatomical range ({} to {} degrees)",
+            r.extension_deg, r.flexion_deg
+        )
+    })
+    .collect()
 }
 
 /// The JSON report of `jumper simulate --json`: the summary's keys at the top
@@ -138,6 +176,10 @@ struct JsonReport<'a> {
     /// Each joint's largest excursion outside its torque-velocity envelope
     /// (empty: every torque a human could produce).
     envelope: &'a [Excursion],
+    /// The checks of a realistic jump that failed, one sentence each
+    /// ([`Summary::warnings`], then the envelope excursions); empty for a
+    /// jump a body could make.
+    warnings: Vec<String>,
     #[serde(skip_serializing_if = "Option::is_none")]
     timing: Option<Timing>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -193,6 +235,7 @@ pub fn run_simulate(args: &SimulateArgs) -> ExitCode {
     }
     // A warning, not a clamp: the jump is simulated with the torques as given.
     let excursions = envelope::check(&settings, &result.samples);
+    let warnings = jump_warnings(&result.summary, &excursions);
     let error_text = error
         .as_ref()
         .map(|e| format!("{}: {e}", args.settings.display()));
@@ -202,19 +245,24 @@ pub fn run_simulate(args: &SimulateArgs) -> ExitCode {
             summary: &result.summary,
             integrator: &result.stats,
             envelope: &excursions,
+            warnings,
             timing,
             error: error_text.clone(),
             files: files.iter().map(|p| p.display().to_string()).collect(),
         };
         match serde_json::to_string_pretty(&report) {
-            Ok(s) => println!("{s}"),
+            Ok(s) => print_out(&format!("{s}\n")),
             Err(e) => return fail(EXIT_USAGE, &format!("JSON: {e}")),
         }
     } else {
-        print!(
-            "{}",
-            text_report(&args.settings, &result, &excursions, timing, &files)
-        );
+        print_out(&text_report(
+            &args.settings,
+            &result,
+            &excursions,
+            &warnings,
+            timing,
+            &files,
+        ));
     }
     match error_text {
         Some(e) => fail(EXIT_SIMULATION_FAILED, &e),
@@ -222,18 +270,46 @@ pub fn run_simulate(args: &SimulateArgs) -> ExitCode {
     }
 }
 
+/// What the report warns about: the summary's failed checks, then each
+/// joint's excursion outside its torque-velocity envelope.
+fn jump_warnings(summary: &Summary, excursions: &[Excursion]) -> Vec<String> {
+    let mut w = summary.warnings();
+    w.extend(excursions.iter().map(Excursion::describe));
+    w
+}
+
+/// The report's last word on the motion.
+fn verdict(summary: &Summary, excursions: &[Excursion]) -> &'static str {
+    match (
+        summary.is_possible() && excursions.is_empty(),
+        summary.clean_takeoff(),
+    ) {
+        (true, true) => {
+            "verdict              a jump a body could make: the ground never pulls, joints in \
+             range, torques inside their envelopes, clean take-off\n"
+        }
+        (true, false) => {
+            "verdict              a motion a body could make, but no take-off at the end \
+             (the final forces are not near zero)\n"
+        }
+        (false, _) => "verdict              not a motion a body could make (see the warnings)\n",
+    }
+}
+
 fn text_report(
     settings: &Path,
     result: &SimResult,
     excursions: &[Excursion],
+    warnings: &[String],
     timing: Option<Timing>,
     files: &[PathBuf],
 ) -> String {
     let s = &result.stats;
     let mut text = format!("{}\n{}", settings.display(), result.summary.to_text());
-    for e in excursions {
-        text.push_str(&format!("warning              {}\n", e.describe()));
+    for w in warnings {
+        text.push_str(&format!("warning              {w}\n"));
     }
+    text.push_str(verdict(&result.summary, excursions));
     text.push_str(&format!(
         "integrator           {} (rtol {:e}, atol {:e}): {} steps ({} rejected), {} f evals, {} Jacobians, {} LU\n",
         s.integrator,
@@ -309,6 +385,17 @@ fn write_outputs(dir: &Path, result: &SimResult) -> Result<Vec<PathBuf>, String>
     Ok(files)
 }
 
+/// Writes a report to standard output. A reader that closed the pipe
+/// early (`jumper simulate --json | head`) is not an error.
+pub fn print_out(text: &str) {
+    let mut out = io::stdout().lock();
+    if let Err(e) = out.write_all(text.as_bytes()).and_then(|()| out.flush())
+        && e.kind() != io::ErrorKind::BrokenPipe
+    {
+        eprintln!("error: cannot write to standard output: {e}");
+    }
+}
+
 fn fail(code: u8, message: &str) -> ExitCode {
     eprintln!("error: {message}");
     ExitCode::from(code)
@@ -329,6 +416,31 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> io::Result<()> {
 /// Lets `write` produce the file at a temporary path next to `path` (same
 /// extension), then renames it over `path`; removes the temporary on error.
 pub fn write_via_temp(path: &Path, write: impl FnOnce(&Path) -> io::Result<()>) -> io::Result<()> {
+    let tmp = temp_path(path)?;
+    let result = write(&tmp).and_then(|()| fs::rename(&tmp, path));
+    if result.is_err() {
+        let _ = fs::remove_file(&tmp);
+    }
+    result
+}
+
+/// Checks, before a long run, that `path` can be written the way
+/// [`write_atomically`] writes it: that it is not a directory and that a
+/// temporary file can be created (and is removed again) next to it.
+pub fn check_writable(path: &Path) -> io::Result<()> {
+    if path.is_dir() {
+        return Err(io::Error::new(
+            io::ErrorKind::InvalidInput,
+            "is a directory, not a file name",
+        ));
+    }
+    let tmp = temp_path(path)?;
+    fs::File::create(&tmp)?;
+    fs::remove_file(&tmp)
+}
+
+/// A fresh temporary file name next to `path`, with its extension.
+fn temp_path(path: &Path) -> io::Result<PathBuf> {
     static COUNTER: AtomicU64 = AtomicU64::new(0);
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
@@ -343,14 +455,9 @@ pub fn write_via_temp(path: &Path, write: impl FnOnce(&Path) -> io::Result<()>) 
         .extension()
         .map(|e| format!(".{}", e.to_string_lossy()))
         .unwrap_or_default();
-    let tmp = dir.join(format!(
+    Ok(dir.join(format!(
         ".{name}.tmp-{}-{}{ext}",
         std::process::id(),
         COUNTER.fetch_add(1, Ordering::Relaxed)
-    ));
-    let result = write(&tmp).and_then(|()| fs::rename(&tmp, path));
-    if result.is_err() {
-        let _ = fs::remove_file(&tmp);
-    }
-    result
+    )))
 }

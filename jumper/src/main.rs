@@ -53,6 +53,14 @@ enum Command {
     /// Find the maximum-height jump: optimize the control nodes under the
     /// torque-velocity envelopes, ground-force and joint-range constraints
     /// (the file's optional [optimize] table sets the problem).
+    #[command(
+        after_help = "The best settings so far are saved to the output file every few \
+                            seconds while the run improves, and when it ends (budget, or \
+                            Ctrl-C: the first stops the run and saves, a second quits at once).\n\n\
+                            Exit status: 0 the best jump is feasible; 2 unusable input, or the \
+                            output cannot be written; 3 the best candidate violates a \
+                            constraint (it is written anyway)."
+    )]
     Optimize(jumper::cli::OptimizeArgs),
 }
 
@@ -102,7 +110,11 @@ fn state_vector(values: &[f64], flag: &str) -> Result<SVector<f64, NQ>, String> 
         return Err(format!(
             "--{flag} needs {NQ} comma-separated numbers ({}), got {}",
             eom::COORDINATES.join(", "),
-            values.len()
+            if values.is_empty() {
+                "none".to_string()
+            } else {
+                values.len().to_string()
+            }
         ));
     }
     if let Some(i) = values.iter().position(|v| !v.is_finite()) {
@@ -121,11 +133,19 @@ fn run_eom(q: &[f64], u: Option<&[f64]>, json: bool) -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    if let Some(i) = q.iter().position(|x| x.abs() > std::f64::consts::TAU) {
+        eprintln!(
+            "warning: --q value {} is {} rad ({:.0} degrees): --q is in radians",
+            i + 1,
+            q[i],
+            q[i].to_degrees()
+        );
+    }
     let report = jumper::report::EomReport::at(&eom::Model::default(), &q, &u);
     if json {
-        println!("{}", report.to_json());
+        jumper::cli::print_out(&format!("{}\n", report.to_json()));
     } else {
-        print!("{}", report.to_text());
+        jumper::cli::print_out(&report.to_text());
     }
     ExitCode::SUCCESS
 }

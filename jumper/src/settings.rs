@@ -64,6 +64,11 @@ pub const FORMAT: &str = "jumper-settings/1";
 /// Nodes per control curve (the lab's 10 red circles).
 pub const NODES: usize = 10;
 
+/// Largest pose angle a settings file may give, degrees: a joint angle is
+/// taken in (-180, 180]; beyond that is a mistake, not a pose (the
+/// anatomical ranges, [`crate::summary::JOINT_RANGES`], are far inside).
+pub const MAX_POSE_DEG: f64 = 180.0;
+
 /// The names of the four control curves, in joint order (toe, ankle, knee, hip).
 pub const CURVES: [&str; 4] = ["toe", "ankle", "knee", "hip"];
 
@@ -313,6 +318,15 @@ impl Settings {
             ("pose.hip", pose.hip),
         ] {
             finite(key, value)?;
+            if value.abs() > MAX_POSE_DEG {
+                return Err(Problem::new(
+                    key,
+                    SettingsErrorKind::NotAJointAngle {
+                        key: key.to_string(),
+                        found: value,
+                    },
+                ));
+            }
         }
         let duration = self.controls.duration;
         finite("controls.duration", duration)?;
@@ -410,6 +424,9 @@ pub enum SettingsErrorKind {
     NonFinite { key: String, found: f64 },
     /// `controls.duration` is zero or negative.
     NonPositiveDuration { found: f64 },
+    /// A pose angle beyond +-[`MAX_POSE_DEG`] (degrees given as radians,
+    /// or a typo): no joint turns that far.
+    NotAJointAngle { key: String, found: f64 },
     /// An override of a passive-torque constant is unusable.
     InvalidConstant { key: String, problem: &'static str },
 }
@@ -432,6 +449,7 @@ impl SettingsError {
             | InvalidValue { key, .. }
             | MissingKey { key }
             | NonFinite { key, .. }
+            | NotAJointAngle { key, .. }
             | InvalidConstant { key, .. } => Some(key),
             WrongNodeCount { curve, .. } => Some(curve),
             WrongFormat { .. } => Some("format"),
@@ -472,6 +490,11 @@ impl fmt::Display for SettingsError {
             NonPositiveDuration { found } => write!(
                 f,
                 "`controls.duration` is {found}: it must be a positive number of seconds"
+            ),
+            NotAJointAngle { key, found } => write!(
+                f,
+                "`{key}` is {found} degrees: a joint angle is between -{MAX_POSE_DEG} and \
+                 {MAX_POSE_DEG} degrees"
             ),
             InvalidConstant { key, problem } => write!(f, "`{key}` {problem}"),
         }

@@ -146,6 +146,11 @@ pub struct Summary {
     pub hyperflexion: Vec<LimitViolation>,
 }
 
+/// Final forces below this fraction of body weight count as near zero: a
+/// clean take-off (2 %, about 16 N for the default jumper: well above the
+/// integration error, well below anything the force plot shows).
+pub const NEAR_ZERO_FRACTION: f64 = 0.02;
+
 /// Event index of the F_N = 0 event in [`crate::simulate`] (limit checks follow).
 pub const NORMAL_FORCE_EVENT: usize = 0;
 
@@ -245,6 +250,56 @@ fn violation(
 }
 
 impl Summary {
+    /// The lab's checks of a jump a body could make that this one fails,
+    /// one sentence each (empty: none failed): the ground never pulls, no
+    /// joint goes past its range, and the final forces are near zero (a
+    /// clean take-off). `jumper simulate` prints them; the simulator shows
+    /// them under the animation.
+    pub fn warnings(&self) -> Vec<String> {
+        let mut w = Vec::new();
+        if self.min_normal_force < 0.0 {
+            w.push(format!(
+                "F_N is negative at some time (min {:.1} N at t = {:.3} s): the ground would have to pull",
+                self.min_normal_force, self.min_normal_force_time
+            ));
+        }
+        for v in &self.hyperextension {
+            w.push(format!(
+                "The {} is hyperextended: past {:.1}° from t = {:.3} s (extreme {:.1}°)",
+                v.joint, v.limit_deg, v.time, v.extreme_deg
+            ));
+        }
+        for v in &self.hyperflexion {
+            w.push(format!(
+                "The {} is hyperflexed: past {:.1}° from t = {:.3} s (extreme {:.1}°)",
+                v.joint, v.limit_deg, v.time, v.extreme_deg
+            ));
+        }
+        if !self.clean_takeoff() {
+            let tol = NEAR_ZERO_FRACTION * self.body_weight;
+            w.push(format!(
+                "Final forces are not near zero (|F| > {tol:.0} N, {:.0}% of body weight): no clean take-off",
+                NEAR_ZERO_FRACTION * 100.0
+            ));
+        }
+        w
+    }
+
+    /// Whether a body could move like this: the ground never pulls and no
+    /// joint goes past its range (the torques aside).
+    pub fn is_possible(&self) -> bool {
+        self.min_normal_force >= 0.0
+            && self.hyperextension.is_empty()
+            && self.hyperflexion.is_empty()
+    }
+
+    /// Whether both final forces are near zero ([`NEAR_ZERO_FRACTION`]):
+    /// the jumper is leaving the ground at the end.
+    pub fn clean_takeoff(&self) -> bool {
+        let tol = NEAR_ZERO_FRACTION * self.body_weight;
+        self.final_normal_force.abs() <= tol && self.final_tangential_force.abs() <= tol
+    }
+
     /// The human-readable report of `jumper simulate`.
     pub fn to_text(&self) -> String {
         let mut s = String::new();
@@ -282,12 +337,12 @@ impl Summary {
         );
         match self.takeoff_time {
             Some(t) => {
-                let _ = writeln!(s, "take-off (F_N = 0)   {t:>10.4} s");
+                let _ = writeln!(s, "F_N first reaches 0  {t:>10.4} s");
             }
             None => {
                 let _ = writeln!(
                     s,
-                    "take-off (F_N = 0)         none before t = {:.3} s",
+                    "F_N first reaches 0  not before t = {:.3} s",
                     self.final_time
                 );
             }

@@ -142,7 +142,8 @@ fn simulate_prints_a_readable_summary_and_times_repetitions() {
         "max jump height",
         "final normal force",
         "final tangential",
-        "take-off",
+        "F_N first reaches 0",
+        "verdict",
         "median",
         "torque-velocity envelope",
     ] {
@@ -232,4 +233,72 @@ fn every_example_settings_file_loads() {
         }
     }
     assert!(n >= 7, "{n} files");
+}
+
+/// The report says when a motion breaks the lab's checks of a real jump,
+/// against each file's own numbers: task 1's pinned toe makes the ground
+/// pull at the end (F_N < 0), while the best known optimum with both passive
+/// torques (an independent result, `benches/best-known/both.toml`) passes
+/// every check.
+#[test]
+fn simulate_warns_about_a_motion_a_body_could_not_make() {
+    let task1 = json(&run_ok([
+        "simulate",
+        "--json",
+        "--settings",
+        &example("task1-no-passive"),
+    ]));
+    assert!(task1["min_normal_force"].as_f64().unwrap() < 0.0);
+    let warnings: Vec<&str> = task1["warnings"]
+        .as_array()
+        .expect("a warnings list")
+        .iter()
+        .map(|w| w.as_str().unwrap())
+        .collect();
+    assert!(warnings.iter().any(|w| w.contains("pull")), "{warnings:?}");
+    assert!(
+        warnings.iter().any(|w| w.contains("no clean take-off")),
+        "{warnings:?}"
+    );
+    let text =
+        String::from_utf8(run_ok(["simulate", "--settings", &example("task1-no-passive")]).stdout)
+            .unwrap();
+    assert!(text.contains("not a motion a body could make"), "{text}");
+
+    let best = format!(
+        "{}/benches/best-known/both.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let both = json(&run_ok(["simulate", "--json", "--settings", &best]));
+    assert!(both["min_normal_force"].as_f64().unwrap() >= 0.0);
+    assert_eq!(both["warnings"], serde_json::json!([]), "{both}");
+    let text = String::from_utf8(run_ok(["simulate", "--settings", &best]).stdout).unwrap();
+    assert!(text.contains("a jump a body could make"), "{text}");
+}
+
+/// No joint turns past 180 degrees: such a pose is a mistake (degrees typed
+/// twice, radians read as degrees), named with its key, file and line.
+#[test]
+fn a_pose_angle_past_180_degrees_is_an_error_naming_the_key() {
+    let dir = scratch("pose");
+    let path = dir.join("bent.toml");
+    run_ok(["init", "-o", path.to_str().unwrap()]);
+    let text = std::fs::read_to_string(&path).unwrap();
+    let bent = text.replace("knee = 80.0", "knee = 250.0");
+    assert_ne!(bent, text, "the file has the default knee");
+    std::fs::write(&path, bent).unwrap();
+    let out = run(["simulate", "--settings", path.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("bent.toml:") && err.contains("pose.knee") && err.contains("250"),
+        "{err}"
+    );
+
+    let out = run(["init", "--knee", "400"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--knee 400"));
+    // Inside 180 degrees but past the anatomical range: written, with a warning.
+    let out = run_ok(["init", "--knee", "150"]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("anatomical range"));
 }

@@ -680,3 +680,73 @@ fn saved_optima_meet_every_constraint_when_resimulated() {
         }
     }
 }
+
+/// An output that cannot be written is found before the budget is spent
+/// (the message is the preflight's, not the final save's).
+#[test]
+fn jumper_optimize_checks_its_output_before_running() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("squat.toml");
+    static_settings().save(&input).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_jumper"))
+        // A short run without the check would still fail, at its end.
+        .args(["optimize", "--evaluations", "200", "--settings"])
+        .arg(&input)
+        .arg("-o")
+        .arg(dir.path().join("no-such-dir").join("best.toml"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("cannot write the best settings there"),
+        "{err}"
+    );
+}
+
+/// Ctrl-C (SIGINT) stops a run cleanly: the best so far is saved, reported
+/// with the stop reason `stopped`, and reproduces its height. The best is
+/// also saved during the run, so the file is there before the signal.
+#[cfg(unix)]
+#[test]
+fn jumper_optimize_saves_its_best_when_interrupted() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("squat.toml");
+    let best = dir.path().join("best.toml");
+    static_settings().save(&input).unwrap();
+    let child = Command::new(env!("CARGO_BIN_EXE_jumper"))
+        .args(["optimize", "--json", "--budget", "600", "--settings"])
+        .arg(&input)
+        .arg("-o")
+        .arg(&best)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait (at most five minutes, a hung run) for the first save of the run.
+    let waited = std::time::Instant::now();
+    while !best.exists() && waited.elapsed().as_secs() < 300 {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    assert!(best.exists(), "no best-so-far saved during the run");
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let out = child.wait_with_output().unwrap();
+    assert!(
+        matches!(out.status.code(), Some(0 | 3)),
+        "{}: {}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(report["stop_reason"], "stopped");
+    let s = Settings::load(&best).unwrap();
+    let h = simulate(&s, &SimOptions::default())
+        .unwrap()
+        .summary
+        .max_jump_height;
+    assert_eq!(h, report["max_jump_height"].as_f64().unwrap());
+}

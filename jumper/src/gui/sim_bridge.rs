@@ -14,8 +14,7 @@ use crate::optimize::envelope::{self, Excursion};
 use crate::settings::Settings;
 use crate::simulate::{Jumper, SimOptions, SimResult, simulate_jumper};
 
-/// Final forces below this fraction of body weight count as "near zero".
-pub const NEAR_ZERO_FRACTION: f64 = 0.02;
+pub use crate::summary::NEAR_ZERO_FRACTION;
 
 /// Integrator steps allowed per simulation: far above a normal jump's few
 /// hundred, low enough that absurd torques fail in well under a second.
@@ -31,33 +30,7 @@ pub use crate::summary::Summary;
 /// broken, and (issue 6) torques outside the torque-velocity envelopes, as
 /// warnings: the simulation runs the torques as given.
 pub fn warnings(run: &Run) -> Vec<String> {
-    let s = &run.summary;
-    let mut w = Vec::new();
-    if s.min_normal_force < 0.0 {
-        w.push(format!(
-            "F_N is negative at some time (min {:.1} N at t = {:.3} s): the ground would have to pull",
-            s.min_normal_force, s.min_normal_force_time
-        ));
-    }
-    for v in &s.hyperextension {
-        w.push(format!(
-            "The {} is hyperextended: past {:.1}° from t = {:.3} s (extreme {:.1}°)",
-            v.joint, v.limit_deg, v.time, v.extreme_deg
-        ));
-    }
-    for v in &s.hyperflexion {
-        w.push(format!(
-            "The {} is hyperflexed: past {:.1}° from t = {:.3} s (extreme {:.1}°)",
-            v.joint, v.limit_deg, v.time, v.extreme_deg
-        ));
-    }
-    let tol = NEAR_ZERO_FRACTION * s.body_weight;
-    if s.final_normal_force.abs() > tol || s.final_tangential_force.abs() > tol {
-        w.push(format!(
-            "Final forces are not near zero (|F| > {tol:.0} N, {:.0}% of body weight): no clean take-off",
-            NEAR_ZERO_FRACTION * 100.0
-        ));
-    }
+    let mut w = run.summary.warnings();
     w.extend(run.excursions.iter().map(|e| e.brief()));
     w
 }

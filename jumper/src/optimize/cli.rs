@@ -2,8 +2,9 @@
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::atomic::AtomicBool;
-use std::time::Duration;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -18,6 +19,14 @@ const EXIT_USAGE: u8 = 2;
 /// Exit code when the best candidate found violates a constraint (the file
 /// is still written).
 pub const EXIT_INFEASIBLE: u8 = 3;
+
+/// Shortest time between two saves of the best-so-far during a run: a
+/// save is a few milliseconds (TOML, fsync, rename), so at most a fraction
+/// of a percent of the run, and an interrupted run loses at most this much.
+const SAVE_INTERVAL: Duration = Duration::from_secs(2);
+
+/// Exit status of a process ended by a second Ctrl-C (128 + SIGINT).
+const EXIT_INTERRUPTED: i32 = 130;
 
 /// `jumper optimize`.
 #[derive(Debug, Args)]
@@ -98,6 +107,12 @@ pub fn run_optimize(args: &OptimizeArgs) -> ExitCode {
     };
     let mut config = settings.optimize.clone().unwrap_or_default();
     if let Some(b) = args.budget {
+        if !(b.is_finite() && b >= 0.0) {
+            return fail(
+                EXIT_USAGE,
+                &format!("--budget must be a non-negative number of seconds, got {b}"),
+            );
+        }
         config.budget_seconds = b;
     }
     if let Some(n) = args.evaluations {
@@ -121,6 +136,16 @@ pub fn run_optimize(args: &OptimizeArgs) -> ExitCode {
         .output
         .clone()
         .unwrap_or_else(|| default_output(&args.settings));
+    // Before the budget is spent, not after it.
+    if let Err(e) = crate::cli::check_writable(&output) {
+        return fail(
+            EXIT_USAGE,
+            &format!(
+                "{}: cannot write the best settings there: {e}",
+                output.display()
+            ),
+        );
+    }
 
     let bar = ProgressBar::with_draw_target(Some(1000), ProgressDrawTarget::stderr());
     bar.set_style(
@@ -129,9 +154,14 @@ pub fn run_optimize(args: &OptimizeArgs) -> ExitCode {
             .progress_chars("=> "),
     );
     bar.enable_steady_tick(Duration::from_millis(200));
-    let stop = AtomicBool::new(false);
+    let stop = Arc::new(AtomicBool::new(false));
+    stop_on_ctrl_c(&stop);
     let trace = std::env::var_os("JUMPER_OPTIMIZE_TRACE").is_some();
+    let mut saver = Saver::new(&output);
     let result = optimizer.run(&stop, |p| {
+        if let Err(e) = saver.offer(p.best) {
+            bar.suspend(|| eprintln!("warning: {e}"));
+        }
         if trace && p.generation % 10 == 0 {
             let v = &p.best.assessment.violations;
             eprintln!(
@@ -156,7 +186,15 @@ pub fn run_optimize(args: &OptimizeArgs) -> ExitCode {
     bar.finish_and_clear();
 
     if let Err(e) = result.best.settings.save(&output) {
-        return fail(EXIT_USAGE, &e.to_string());
+        let kept = if saver.saved {
+            format!(" (the best of {:.0} s before is in it)", saver.saved_at)
+        } else {
+            String::new()
+        };
+        return fail(EXIT_USAGE, &format!("{e}{kept}"));
+    }
+    if stop.load(Ordering::Relaxed) {
+        eprintln!("interrupted: the best so far is saved");
     }
     let best = &result.best.assessment;
     if args.json {
@@ -186,11 +224,11 @@ pub fn run_optimize(args: &OptimizeArgs) -> ExitCode {
             summary: s,
         };
         match serde_json::to_string_pretty(&report) {
-            Ok(t) => println!("{t}"),
+            Ok(t) => crate::cli::print_out(&format!("{t}\n")),
             Err(e) => return fail(EXIT_USAGE, &format!("JSON: {e}")),
         }
     } else {
-        print!("{}", text_report(&output, &result));
+        crate::cli::print_out(&text_report(&output, &result));
     }
     if best.feasible() {
         ExitCode::SUCCESS
@@ -250,16 +288,75 @@ fn text_report(output: &Path, r: &OptimizeResult) -> String {
     ));
     for p in &r.phases {
         t.push_str(&format!(
-            "  {:<9} {:>6} generations {:>8} evaluations {:>6.1} s  best feasible {:.4} m  stop {}\n",
+            "  {:<9} {:>6} generations {:>8} evaluations {:>6.1} s  best feasible {}  stop {}\n",
             p.phase.to_string(),
             p.generations,
             p.evaluations,
             p.seconds,
-            p.best_feasible_height,
+            if p.best_feasible_height.is_finite() {
+                format!("{:.4} m", p.best_feasible_height)
+            } else {
+                "none".to_string()
+            },
             p.stop
         ));
     }
     t
+}
+
+/// Saves the best-so-far during a run, at most every [`SAVE_INTERVAL`],
+/// so that an interrupted or crashed run leaves its best jump behind.
+struct Saver<'a> {
+    path: &'a Path,
+    started: Instant,
+    last: Option<Instant>,
+    /// The height and violation of the best last saved.
+    saved_best: Option<(f64, f64)>,
+    saved: bool,
+    /// Seconds into the run of the last save.
+    saved_at: f64,
+}
+
+impl<'a> Saver<'a> {
+    fn new(path: &'a Path) -> Self {
+        Saver {
+            path,
+            started: Instant::now(),
+            last: None,
+            saved_best: None,
+            saved: false,
+            saved_at: 0.0,
+        }
+    }
+
+    /// Saves `best` if it is new and the last save is old enough.
+    fn offer(&mut self, best: &super::Best) -> Result<(), crate::settings::SettingsError> {
+        let a = &best.assessment;
+        let key = (a.height, a.violation);
+        let due = self.last.is_none_or(|t| t.elapsed() >= SAVE_INTERVAL);
+        if !due || self.saved_best == Some(key) || !a.height.is_finite() {
+            return Ok(());
+        }
+        self.last = Some(Instant::now());
+        best.settings.save(self.path)?;
+        self.saved_best = Some(key);
+        self.saved = true;
+        self.saved_at = self.started.elapsed().as_secs_f64();
+        Ok(())
+    }
+}
+
+/// The first Ctrl-C sets `stop` (the optimizer returns its best, which is
+/// saved and reported as usual); a second one ends the process at once.
+fn stop_on_ctrl_c(stop: &Arc<AtomicBool>) {
+    let stop = Arc::clone(stop);
+    // Fails only if a handler is already set (not in this binary); the run
+    // then simply cannot be interrupted cleanly.
+    let _ = ctrlc::set_handler(move || {
+        if stop.swap(true, Ordering::Relaxed) {
+            std::process::exit(EXIT_INTERRUPTED);
+        }
+    });
 }
 
 fn fail(code: u8, message: &str) -> ExitCode {

@@ -421,7 +421,8 @@ impl fmt::Display for Phase {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Phase::Initial => write!(f, "initial"),
-            Phase::Start(k) => write!(f, "start {}", k + 1),
+            // Numbered as in the JSON report (`{"start": k}`) and NOTES.md.
+            Phase::Start(k) => write!(f, "start {k}"),
             Phase::Refine => write!(f, "refine"),
         }
     }
