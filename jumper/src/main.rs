@@ -55,8 +55,9 @@ enum Command {
     /// (the file's optional [optimize] table sets the problem).
     #[command(
         after_help = "The best settings so far are saved to the output file every few \
-                            seconds while the run improves, and when it ends (budget, or \
-                            Ctrl-C: the first stops the run and saves, a second quits at once).\n\n\
+                            seconds while the run improves on the input, and when it ends \
+                            (budget, or Ctrl-C: the first stops the run, saves and reports, \
+                            then the process ends as interrupted; a second quits at once).\n\n\
                             Exit status: 0 the best jump is feasible; 2 unusable input, or the \
                             output cannot be written; 3 the best candidate violates a \
                             constraint (it is written anyway)."

@@ -65,7 +65,7 @@ pub const FORMAT: &str = "jumper-settings/1";
 pub const NODES: usize = 10;
 
 /// Largest pose angle a settings file may give, degrees: a joint angle is
-/// taken in (-180, 180]; beyond that is a mistake, not a pose (the
+/// taken in [-180, 180]; beyond that is a mistake, not a pose (the
 /// anatomical ranges, [`crate::summary::JOINT_RANGES`], are far inside).
 pub const MAX_POSE_DEG: f64 = 180.0;
 

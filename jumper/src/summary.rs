@@ -151,6 +151,12 @@ pub struct Summary {
 /// integration error, well below anything the force plot shows).
 pub const NEAR_ZERO_FRACTION: f64 = 0.02;
 
+/// A normal force below minus this fraction of body weight counts as the
+/// ground pulling: 0.2 % (1.6 N for the default jumper) is above the
+/// optimizer's default force tolerance (1 N), so a jump it calls feasible
+/// passes, and far below any pull the force plot shows.
+pub const PULL_FRACTION: f64 = 0.002;
+
 /// Event index of the F_N = 0 event in [`crate::simulate`] (limit checks follow).
 pub const NORMAL_FORCE_EVENT: usize = 0;
 
@@ -257,9 +263,9 @@ impl Summary {
     /// them under the animation.
     pub fn warnings(&self) -> Vec<String> {
         let mut w = Vec::new();
-        if self.min_normal_force < 0.0 {
+        if self.ground_pulls() {
             w.push(format!(
-                "F_N is negative at some time (min {:.1} N at t = {:.3} s): the ground would have to pull",
+                "F_N is negative at some time (min {:.2} N at t = {:.3} s): the ground would have to pull",
                 self.min_normal_force, self.min_normal_force_time
             ));
         }
@@ -288,9 +294,13 @@ impl Summary {
     /// Whether a body could move like this: the ground never pulls and no
     /// joint goes past its range (the torques aside).
     pub fn is_possible(&self) -> bool {
-        self.min_normal_force >= 0.0
-            && self.hyperextension.is_empty()
-            && self.hyperflexion.is_empty()
+        !self.ground_pulls() && self.hyperextension.is_empty() && self.hyperflexion.is_empty()
+    }
+
+    /// Whether F_N goes below zero by more than [`PULL_FRACTION`] of body
+    /// weight at some time.
+    pub fn ground_pulls(&self) -> bool {
+        self.min_normal_force < -PULL_FRACTION * self.body_weight
     }
 
     /// Whether both final forces are near zero ([`NEAR_ZERO_FRACTION`]):

@@ -237,9 +237,10 @@ fn every_example_settings_file_loads() {
 
 /// The report says when a motion breaks the lab's checks of a real jump,
 /// against each file's own numbers: task 1's pinned toe makes the ground
-/// pull at the end (F_N < 0), while the best known optimum with both passive
-/// torques (an independent result, `benches/best-known/both.toml`) passes
-/// every check.
+/// pull at the end (F_N < 0), while the best known optima with both passive
+/// torques and with ligaments (independent results, `benches/best-known/`)
+/// pass every check; the ligament one ends with F_N = -6e-5 N, inside the
+/// pull tolerance.
 #[test]
 fn simulate_warns_about_a_motion_a_body_could_not_make() {
     let task1 = json(&run_ok([
@@ -265,15 +266,17 @@ fn simulate_warns_about_a_motion_a_body_could_not_make() {
             .unwrap();
     assert!(text.contains("not a motion a body could make"), "{text}");
 
-    let best = format!(
-        "{}/benches/best-known/both.toml",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    let both = json(&run_ok(["simulate", "--json", "--settings", &best]));
-    assert!(both["min_normal_force"].as_f64().unwrap() >= 0.0);
-    assert_eq!(both["warnings"], serde_json::json!([]), "{both}");
-    let text = String::from_utf8(run_ok(["simulate", "--settings", &best]).stdout).unwrap();
-    assert!(text.contains("a jump a body could make"), "{text}");
+    for name in ["both", "ligament"] {
+        let best = format!(
+            "{}/benches/best-known/{name}.toml",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        let v = json(&run_ok(["simulate", "--json", "--settings", &best]));
+        assert!(v["min_normal_force"].as_f64().unwrap() > -1e-3, "{v}");
+        assert_eq!(v["warnings"], serde_json::json!([]), "{name}: {v}");
+        let text = String::from_utf8(run_ok(["simulate", "--settings", &best]).stdout).unwrap();
+        assert!(text.contains("a jump a body could make"), "{name}: {text}");
+    }
 }
 
 /// No joint turns past 180 degrees: such a pose is a mistake (degrees typed

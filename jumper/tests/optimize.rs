@@ -705,16 +705,31 @@ fn jumper_optimize_checks_its_output_before_running() {
 }
 
 /// Ctrl-C (SIGINT) stops a run cleanly: the best so far is saved, reported
-/// with the stop reason `stopped`, and reproduces its height. The best is
-/// also saved during the run, so the file is there before the signal.
+/// with the stop reason `stopped`, and reproduces its height; then the
+/// process ends as killed by SIGINT (so a calling script stops too). The
+/// best is also saved during the run: a jump higher than the input's is in
+/// the file before the signal.
 #[cfg(unix)]
 #[test]
 fn jumper_optimize_saves_its_best_when_interrupted() {
     let dir = tempfile::tempdir().unwrap();
     let input = dir.path().join("squat.toml");
     let best = dir.path().join("best.toml");
-    static_settings().save(&input).unwrap();
-    let child = Command::new(env!("CARGO_BIN_EXE_jumper"))
+    let mut start = static_settings();
+    // The SQP straight from the input's nodes: improves within seconds,
+    // even in a debug build (the path guess takes a minute there).
+    start.optimize = Some(OptimizeSettings {
+        guess: false,
+        ..OptimizeSettings::default()
+    });
+    start.save(&input).unwrap();
+    let height = |s: &Settings| {
+        simulate(s, &SimOptions::default())
+            .map(|r| r.summary.max_jump_height)
+            .unwrap_or(f64::NEG_INFINITY)
+    };
+    let input_height = height(&start);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_jumper"))
         .args(["optimize", "--json", "--budget", "600", "--settings"])
         .arg(&input)
         .arg("-o")
@@ -723,20 +738,30 @@ fn jumper_optimize_saves_its_best_when_interrupted() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    // Wait (at most five minutes, a hung run) for the first save of the run.
+    // Wait (at most five minutes: a hung run) for a save that beats the input.
     let waited = std::time::Instant::now();
-    while !best.exists() && waited.elapsed().as_secs() < 300 {
-        std::thread::sleep(std::time::Duration::from_millis(50));
+    let improved = || Settings::load(&best).is_ok_and(|s| height(&s) > input_height);
+    while !improved() && waited.elapsed().as_secs() < 300 {
+        if let Some(status) = child.try_wait().unwrap() {
+            panic!("the run ended ({status}) before it was interrupted");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(100));
     }
-    assert!(best.exists(), "no best-so-far saved during the run");
+    if !improved() {
+        let _ = child.kill();
+        panic!("no improved best saved during the run");
+    }
     let kill = Command::new("kill")
         .args(["-INT", &child.id().to_string()])
         .status()
         .unwrap();
     assert!(kill.success());
     let out = child.wait_with_output().unwrap();
-    assert!(
-        matches!(out.status.code(), Some(0 | 3)),
+    use std::os::unix::process::ExitStatusExt;
+    const SIGINT: i32 = 2;
+    assert_eq!(
+        out.status.signal(),
+        Some(SIGINT),
         "{}: {}",
         out.status,
         String::from_utf8_lossy(&out.stderr)

@@ -25,7 +25,8 @@ pub const EXIT_INFEASIBLE: u8 = 3;
 /// of a percent of the run, and an interrupted run loses at most this much.
 const SAVE_INTERVAL: Duration = Duration::from_secs(2);
 
-/// Exit status of a process ended by a second Ctrl-C (128 + SIGINT).
+/// Exit status where a signal cannot be re-raised (128 + SIGINT).
+#[cfg(not(unix))]
 const EXIT_INTERRUPTED: i32 = 130;
 
 /// `jumper optimize`.
@@ -187,13 +188,17 @@ pub fn run_optimize(args: &OptimizeArgs) -> ExitCode {
 
     if let Err(e) = result.best.settings.save(&output) {
         let kept = if saver.saved {
-            format!(" (the best of {:.0} s before is in it)", saver.saved_at)
+            format!(
+                " (it holds the best found {:.0} s into the run)",
+                saver.saved_at
+            )
         } else {
             String::new()
         };
         return fail(EXIT_USAGE, &format!("{e}{kept}"));
     }
-    if stop.load(Ordering::Relaxed) {
+    let interrupted = stop.load(Ordering::Relaxed);
+    if interrupted {
         eprintln!("interrupted: the best so far is saved");
     }
     let best = &result.best.assessment;
@@ -229,6 +234,11 @@ pub fn run_optimize(args: &OptimizeArgs) -> ExitCode {
         }
     } else {
         crate::cli::print_out(&text_report(&output, &result));
+    }
+    if interrupted {
+        // Saved and reported; now end as interrupted, so that a script
+        // running this stops too.
+        die_of_sigint();
     }
     if best.feasible() {
         ExitCode::SUCCESS
@@ -334,7 +344,10 @@ impl<'a> Saver<'a> {
         let a = &best.assessment;
         let key = (a.height, a.violation);
         let due = self.last.is_none_or(|t| t.elapsed() >= SAVE_INTERVAL);
-        if !due || self.saved_best == Some(key) || !a.height.is_finite() {
+        // Not the input itself: an older output stays until the run has
+        // found something of its own.
+        let found = best.phase != super::Phase::Initial;
+        if !found || !due || self.saved_best == Some(key) || !a.height.is_finite() {
             return Ok(());
         }
         self.last = Some(Instant::now());
@@ -354,9 +367,30 @@ fn stop_on_ctrl_c(stop: &Arc<AtomicBool>) {
     // then simply cannot be interrupted cleanly.
     let _ = ctrlc::set_handler(move || {
         if stop.swap(true, Ordering::Relaxed) {
-            std::process::exit(EXIT_INTERRUPTED);
+            die_of_sigint();
         }
     });
+}
+
+/// Ends the process as killed by SIGINT. A shell running it then knows it
+/// was interrupted and stops too (an exit status, even 130, would tell it
+/// the program handled the signal, and a script's loop would go on).
+#[cfg(unix)]
+fn die_of_sigint() -> ! {
+    // SAFETY: `signal` and `raise` are async-signal-safe and take no
+    // pointers; with the default action restored, raising SIGINT ends the
+    // process.
+    unsafe {
+        libc::signal(libc::SIGINT, libc::SIG_DFL);
+        libc::raise(libc::SIGINT);
+    }
+    // Not reached: the default action of SIGINT ends the process.
+    std::process::exit(128 + libc::SIGINT)
+}
+
+#[cfg(not(unix))]
+fn die_of_sigint() -> ! {
+    std::process::exit(EXIT_INTERRUPTED)
 }
 
 fn fail(code: u8, message: &str) -> ExitCode {
