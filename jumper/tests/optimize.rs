@@ -768,10 +768,6 @@ fn jumper_optimize_saves_its_best_when_interrupted() {
     );
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(report["stop_reason"], "stopped");
-    let s = Settings::load(&best).unwrap();
-    let h = simulate(&s, &SimOptions::default())
-        .unwrap()
-        .summary
-        .max_jump_height;
-    assert_eq!(h, report["max_jump_height"].as_f64().unwrap());
+    let saved = Settings::load(&best).unwrap();
+    assert_eq!(height(&saved), report["max_jump_height"].as_f64().unwrap());
 }
