@@ -187,7 +187,7 @@ pub fn run_optimize(args: &OptimizeArgs) -> ExitCode {
     bar.finish_and_clear();
 
     if let Err(e) = result.best.settings.save(&output) {
-        let kept = if saver.saved {
+        let kept = if saver.saved_best.is_some() {
             format!(
                 " (it holds the best found {:.0} s into the run)",
                 saver.saved_at
@@ -320,9 +320,8 @@ struct Saver<'a> {
     path: &'a Path,
     started: Instant,
     last: Option<Instant>,
-    /// The height and violation of the best last saved.
+    /// The height and violation of the best last saved (none yet: `None`).
     saved_best: Option<(f64, f64)>,
-    saved: bool,
     /// Seconds into the run of the last save.
     saved_at: f64,
 }
@@ -334,7 +333,6 @@ impl<'a> Saver<'a> {
             started: Instant::now(),
             last: None,
             saved_best: None,
-            saved: false,
             saved_at: 0.0,
         }
     }
@@ -353,7 +351,6 @@ impl<'a> Saver<'a> {
         self.last = Some(Instant::now());
         best.settings.save(self.path)?;
         self.saved_best = Some(key);
-        self.saved = true;
         self.saved_at = self.started.elapsed().as_secs_f64();
         Ok(())
     }
