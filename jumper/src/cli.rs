@@ -12,9 +12,8 @@ use std::time::{Duration, Instant};
 use clap::Args;
 use serde::Serialize;
 
-use crate::eom::Model;
 use crate::optimize::envelope::{self, Excursion};
-use crate::settings::{MAX_POSE_DEG, Pose, Settings};
+use crate::settings::{self, MAX_POSE_DEG, Pose, Settings};
 use crate::simulate::{
     self, DEFAULT_ATOL, DEFAULT_OUTPUT_STEP, DEFAULT_RTOL, Integrator, IntegratorStats, Jumper,
     SimError, SimOptions, SimResult,
@@ -68,6 +67,19 @@ fn parse_integrator(s: &str) -> Result<Integrator, String> {
     s.parse()
 }
 
+/// `NAME=VALUE` of `--param`; whether NAME is a parameter, and VALUE
+/// usable for it, is the settings' check.
+fn parse_param(s: &str) -> Result<(String, f64), String> {
+    let (name, value) = s
+        .split_once('=')
+        .ok_or_else(|| format!("`{s}` is not NAME=VALUE (e.g. m_trunk=65)"))?;
+    let value: f64 = value
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{value}` is not a number"))?;
+    Ok((name.trim().to_string(), value))
+}
+
 /// `jumper init`.
 #[derive(Debug, Args)]
 pub struct InitArgs {
@@ -86,6 +98,11 @@ pub struct InitArgs {
     /// Switch the passive ligament torques on.
     #[arg(long)]
     pub ligament: bool,
+    /// Override a model parameter (repeatable), written to the file's
+    /// `[model]` table and used for the static torques: e.g. `--param
+    /// m_trunk=65`. Names, units and defaults: jumper/models/jumper.model.
+    #[arg(long = "param", value_name = "NAME=VALUE", value_parser = parse_param)]
+    pub params: Vec<(String, f64)>,
     /// Write the settings to this file (atomically) instead of standard output.
     #[arg(long, short = 'o', value_name = "FILE")]
     pub output: Option<PathBuf>,
@@ -115,11 +132,26 @@ pub fn run_init(args: &InitArgs) -> ExitCode {
     for w in pose_warnings(&pose) {
         eprintln!("warning: {w}");
     }
-    let settings =
-        match statics::initial_settings(&Model::default(), pose, args.ground, args.ligament) {
-            Ok(s) => s,
-            Err(e) => return fail(EXIT_USAGE, &e.to_string()),
-        };
+    let mut settings = Settings {
+        pose,
+        passive: settings::Passive {
+            ground: args.ground,
+            ligament: args.ligament,
+            ..settings::Passive::default()
+        },
+        model: args.params.iter().cloned().collect(),
+        ..Settings::default()
+    };
+    if let Err(e) = settings.validate() {
+        // Name the flag: the settings' key is `model.NAME`.
+        let message = e.to_string();
+        let message = message.strip_prefix("settings: ").unwrap_or(&message);
+        return fail(EXIT_USAGE, &format!("--param: {message}"));
+    }
+    settings = match statics::initialize(&settings.model(), &settings) {
+        Ok(s) => s,
+        Err(e) => return fail(EXIT_USAGE, &e.to_string()),
+    };
     match &args.output {
         Some(path) => match settings.save(path) {
             Ok(()) => {
@@ -170,6 +202,8 @@ fn pose_warnings(pose: &Pose) -> Vec<String> {
 #[derive(Serialize)]
 struct JsonReport<'a> {
     settings: String,
+    /// The file's `[model]` overrides (empty: the model file's parameters).
+    model: &'a std::collections::BTreeMap<String, f64>,
     #[serde(flatten)]
     summary: &'a Summary,
     integrator: &'a IntegratorStats,
@@ -242,6 +276,7 @@ pub fn run_simulate(args: &SimulateArgs) -> ExitCode {
     if args.json {
         let report = JsonReport {
             settings: args.settings.display().to_string(),
+            model: &settings.model,
             summary: &result.summary,
             integrator: &result.stats,
             envelope: &excursions,
@@ -257,6 +292,7 @@ pub fn run_simulate(args: &SimulateArgs) -> ExitCode {
     } else {
         print_out(&text_report(
             &args.settings,
+            &settings.model_changes(),
             &result,
             &excursions,
             &warnings,
@@ -298,6 +334,7 @@ fn verdict(summary: &Summary, excursions: &[Excursion]) -> &'static str {
 
 fn text_report(
     settings: &Path,
+    model_changes: &[String],
     result: &SimResult,
     excursions: &[Excursion],
     warnings: &[String],
@@ -305,7 +342,11 @@ fn text_report(
     files: &[PathBuf],
 ) -> String {
     let s = &result.stats;
-    let mut text = format!("{}\n{}", settings.display(), result.summary.to_text());
+    let mut text = format!("{}\n", settings.display());
+    for change in model_changes {
+        text.push_str(&format!("model                {change}\n"));
+    }
+    text.push_str(&result.summary.to_text());
     for w in warnings {
         text.push_str(&format!("warning              {w}\n"));
     }

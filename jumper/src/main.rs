@@ -1,5 +1,6 @@
 //! The `jumper` command line: a thin layer over the `jumper` library.
 
+use std::path::Path;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
@@ -35,6 +36,10 @@ enum Command {
         /// Print JSON instead of text.
         #[arg(long)]
         json: bool,
+        /// Take the model parameters from this settings file's `[model]`
+        /// table (default: the model file's).
+        #[arg(long, short = 's', value_name = "FILE")]
+        settings: Option<std::path::PathBuf>,
     },
     /// Open the interactive simulator (the default when no command is given).
     Gui {
@@ -68,7 +73,12 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Some(Command::Eom { q, u, json }) => run_eom(&q, u.as_deref(), json),
+        Some(Command::Eom {
+            q,
+            u,
+            json,
+            settings,
+        }) => run_eom(&q, u.as_deref(), json, settings.as_deref()),
         Some(Command::Simulate(args)) => jumper::cli::run_simulate(&args),
         Some(Command::Init(args)) => jumper::cli::run_init(&args),
         Some(Command::Optimize(args)) => jumper::cli::run_optimize(&args),
@@ -124,7 +134,15 @@ fn state_vector(values: &[f64], flag: &str) -> Result<SVector<f64, NQ>, String> 
     Ok(SVector::from_column_slice(values))
 }
 
-fn run_eom(q: &[f64], u: Option<&[f64]>, json: bool) -> ExitCode {
+fn run_eom(q: &[f64], u: Option<&[f64]>, json: bool, settings: Option<&Path>) -> ExitCode {
+    let model = match settings.map(jumper::settings::Settings::load) {
+        None => eom::Model::default(),
+        Some(Ok(s)) => s.model(),
+        Some(Err(e)) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
     let zero = [0.0; NQ];
     let parsed = state_vector(q, "q").and_then(|q| Ok((q, state_vector(u.unwrap_or(&zero), "u")?)));
     let (q, u) = match parsed {
@@ -142,7 +160,7 @@ fn run_eom(q: &[f64], u: Option<&[f64]>, json: bool) -> ExitCode {
             q[i].to_degrees()
         );
     }
-    let report = jumper::report::EomReport::at(&eom::Model::default(), &q, &u);
+    let report = jumper::report::EomReport::at(&model, &q, &u);
     if json {
         jumper::cli::print_out(&format!("{}\n", report.to_json()));
     } else {

@@ -29,6 +29,11 @@
 //!   `flexion_stop` and `extension_stop` of `amplitude`, `rate`, `angle`
 //!   ([`Ligaments`]).
 //!
+//! - `[model]`: overrides of the model file's named parameters
+//!   (`jumper/models/jumper.model`; `m_trunk = 60.0`, `l_shank = 0.43`,
+//!   `g = 1.62`, ...), each in the unit the model file gives it. Absent: its
+//!   defaults. Masses, inertias and `g` must be positive. The structure
+//!   (bodies, joints) is the model file's; change that there and rebuild.
 //! - `[optimize]`: the optimizer's problem and method (free curves,
 //!   actuator envelopes, tolerances; [`crate::optimize::OptimizeSettings`],
 //!   every key defaulted). Ignored by the simulation.
@@ -45,11 +50,12 @@
 //! then renamed over the target), and a saved file loads back to equal
 //! settings, every float bit for bit.
 
+use crate::eom::{self, Model, ParamInfo, Params};
 use crate::optimize::OptimizeSettings;
 use crate::passive::{self, GroundContact, InvalidConstant, Ligaments};
 use crate::spline::{CubicSpline, SplineError};
 use serde::{Deserialize, Serialize};
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 use std::fmt;
 use std::fs;
 use std::io::{self, Write};
@@ -103,6 +109,11 @@ pub struct Settings {
     pub pose: Pose,
     pub passive: Passive,
     pub controls: Controls,
+    /// The optional `[model]` table: parameter overrides by name
+    /// ([`eom::PARAMETERS`]); empty for the model file's defaults. See
+    /// [`Settings::model`].
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub model: BTreeMap<String, f64>,
     /// The optional `[optimize]` table (`jumper optimize`); `None` when the
     /// file has none (the optimizer then uses its defaults).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -263,6 +274,36 @@ impl Settings {
             .map_err(|p| p.locate("", "settings", &Spans::default()))
     }
 
+    /// The model these settings simulate: the model file's parameters with
+    /// the `[model]` overrides. Unknown names are skipped here; loading and
+    /// [`Settings::validate`] reject them.
+    pub fn model(&self) -> Model {
+        let mut params = Params::default();
+        for (name, &value) in &self.model {
+            params.set(name, value);
+        }
+        Model::new(params)
+    }
+
+    /// Each `[model]` override with its unit and the model file's default,
+    /// e.g. `m_trunk = 65 kg (model file: 55.767)`, for reports.
+    pub fn model_changes(&self) -> Vec<String> {
+        self.model
+            .iter()
+            .map(
+                |(name, value)| match eom::PARAMETERS.iter().find(|p| p.name == name) {
+                    Some(info) => {
+                        format!(
+                            "{name} = {value} {} (model file: {})",
+                            info.unit, info.default
+                        )
+                    }
+                    None => format!("{name} = {value} (not a parameter of the model file)"),
+                },
+            )
+            .collect()
+    }
+
     /// The settings as TOML text, with the explanatory header comments.
     pub fn to_toml_string(&self) -> String {
         #[derive(Serialize)]
@@ -358,6 +399,9 @@ impl Settings {
         if let Some(l) = &self.passive.ligaments {
             l.validate().map_err(|e| constant_error("ligaments", e))?;
         }
+        for (name, &value) in &self.model {
+            check_parameter(name, value)?;
+        }
         if let Some(o) = &self.optimize {
             o.validate().map_err(|e| {
                 let key = format!("optimize.{}", e.key);
@@ -372,6 +416,43 @@ impl Settings {
         }
         Ok(())
     }
+}
+
+/// A `[model]` override: a parameter of the model file, finite, and
+/// positive where the physics needs it ([`must_be_positive`]).
+fn check_parameter(name: &str, value: f64) -> Result<(), Problem> {
+    let key = format!("model.{name}");
+    let Some(info) = eom::PARAMETERS.iter().find(|p| p.name == name) else {
+        let names: Vec<&str> = eom::PARAMETERS.iter().map(|p| p.name).collect();
+        return Err(Problem::new(
+            &key,
+            SettingsErrorKind::UnknownKey {
+                key: key.clone(),
+                message: format!(
+                    "not a parameter of the model file; expected one of {}",
+                    names.join(", ")
+                ),
+            },
+        ));
+    };
+    finite(&key, value)?;
+    if must_be_positive(info) && value <= 0.0 {
+        return Err(Problem::new(
+            &key,
+            SettingsErrorKind::InvalidConstant {
+                key: key.clone(),
+                problem: "must be positive",
+            },
+        ));
+    }
+    Ok(())
+}
+
+/// Masses and inertias, by their units: zero or negative ones make the mass
+/// matrix singular or indefinite; and gravity, which the jump height
+/// divides by (seed Eq. 4).
+fn must_be_positive(info: &ParamInfo) -> bool {
+    matches!(info.unit, "kg" | "kg m^2" | "m/s^2")
 }
 
 fn finite(key: &str, value: f64) -> Result<(), Problem> {
@@ -427,7 +508,8 @@ pub enum SettingsErrorKind {
     /// A pose angle beyond +-[`MAX_POSE_DEG`] (degrees given as radians,
     /// or a typo): no joint turns that far.
     NotAJointAngle { key: String, found: f64 },
-    /// An override of a passive-torque constant is unusable.
+    /// An override of a passive-torque constant, a model parameter or an
+    /// optimizer setting is unusable.
     InvalidConstant { key: String, problem: &'static str },
 }
 
@@ -637,6 +719,7 @@ struct RawFile {
     pose: Option<Spanned<RawPose>>,
     passive: Option<Spanned<RawPassive>>,
     controls: Option<Spanned<RawControls>>,
+    model: Option<Spanned<BTreeMap<String, Spanned<f64>>>>,
     optimize: Option<Spanned<OptimizeSettings>>,
 }
 
@@ -721,6 +804,14 @@ impl RawFile {
             knee: curve(controls.knee, "knee")?,
             hip: curve(controls.hip, "hip")?,
         };
+        let mut model = BTreeMap::new();
+        if let Some(table) = self.model {
+            spans.record("model", &table);
+            for (name, value) in table.into_inner() {
+                spans.record(&format!("model.{name}"), &value);
+                model.insert(name, value.into_inner());
+            }
+        }
         let optimize = self.optimize.map(|o| {
             spans.record("optimize", &o);
             o.into_inner()
@@ -729,6 +820,7 @@ impl RawFile {
             pose,
             passive,
             controls,
+            model,
             optimize,
         })
     }
@@ -956,6 +1048,10 @@ hip   = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10.5]
                 }),
             },
             controls,
+            model: BTreeMap::from([
+                ("m_trunk".to_string(), 60.123_456_789_012_3),
+                ("g".to_string(), 9.806_65),
+            ]),
             optimize: None,
         }
     }
@@ -967,6 +1063,7 @@ hip   = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10.5]
             for c in s.controls.curves() {
                 v.extend_from_slice(c);
             }
+            v.extend(s.model.values());
             v.into_iter().map(f64::to_bits).collect::<Vec<_>>()
         };
         assert_eq!(bits(a), bits(b));
@@ -1296,6 +1393,64 @@ hip   = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10.5]
                 .contains("`passive.ground_contact.damping` must not be negative"),
             "{e}"
         );
+    }
+
+    /// `[model]` overrides the model file's parameters by name: the model
+    /// built from the settings has them, and only them, changed (the total
+    /// mass is checked against the sum of the file's masses, with the
+    /// override in place of the trunk's); bad names and values are errors
+    /// naming the key and its line.
+    #[test]
+    fn model_parameters_can_be_overridden() {
+        let text = format!("{SCHEMA_EXAMPLE}\n[model]\nm_trunk = 60\nl_shank = 0.43\n");
+        let s = load(&text).unwrap();
+        assert_eq!(s.model.len(), 2);
+        let model = s.model();
+        let p = model.params();
+        assert_eq!(p.get("m_trunk"), Some(60.0));
+        assert_eq!(p.get("l_shank"), Some(0.43));
+        let mut masses = 0.0;
+        for info in eom::PARAMETERS {
+            let value = p.get(info.name).unwrap();
+            if info.name != "m_trunk" && info.name != "l_shank" {
+                assert_eq!(value, info.default, "{} changed", info.name);
+            }
+            if info.unit == "kg" {
+                masses += if info.name == "m_trunk" {
+                    60.0
+                } else {
+                    info.default
+                };
+            }
+        }
+        assert!((model.total_mass() - masses).abs() < 1e-12);
+        assert!(
+            (model.total_mass() - Model::default().total_mass() - (60.0 - 55.767)).abs() < 1e-9
+        );
+        // A round trip keeps them; no table, no overrides.
+        assert_eq!(load(&s.to_toml_string()).unwrap(), s);
+        assert!(!Settings::default().to_toml_string().contains("[model]"));
+
+        let line = SCHEMA_EXAMPLE.lines().count() + 3;
+        let e = load_err(&format!("{SCHEMA_EXAMPLE}\n[model]\nm_trunkk = 60\n"));
+        assert_eq!(e.key(), Some("model.m_trunkk"));
+        assert_eq!(e.line, Some(line));
+        assert!(
+            e.to_string().contains("expected one of g, phi_foot0"),
+            "{e}"
+        );
+        let e = load_err(&format!("{SCHEMA_EXAMPLE}\n[model]\nm_foot = 0.0\n"));
+        assert_eq!(e.key(), Some("model.m_foot"));
+        assert!(e.to_string().contains("must be positive"), "{e}");
+        let e = load_err(&format!("{SCHEMA_EXAMPLE}\n[model]\ni_trunk = -3.9\n"));
+        assert!(e.to_string().contains("must be positive"), "{e}");
+        let e = load_err(&format!("{SCHEMA_EXAMPLE}\n[model]\ng = nan\n"));
+        assert_eq!(e.key(), Some("model.g"));
+        assert!(matches!(e.kind, SettingsErrorKind::NonFinite { .. }), "{e}");
+        let e = load_err(&format!("{SCHEMA_EXAMPLE}\n[model]\nl_thigh = \"long\"\n"));
+        assert_eq!(e.key(), Some("model.l_thigh"));
+        // A length may be anything finite (a d_* mass-centre offset may be 0).
+        assert!(load(&format!("{SCHEMA_EXAMPLE}\n[model]\nd_trunk = 0.0\n")).is_ok());
     }
 
     #[test]

@@ -192,9 +192,10 @@ pub struct Evaluation {
 }
 
 impl Jumper {
-    /// The jumper of `settings` with the default model (jumper-model.md data).
+    /// The jumper of `settings` with their model: the model file's
+    /// parameters (jumper-model.md data) with the `[model]` overrides.
     pub fn new(settings: &Settings) -> Result<Self, SimError> {
-        Self::with_model(Model::default(), settings)
+        Self::with_model(settings.model(), settings)
     }
 
     /// The jumper of `settings` with the given model parameters.

@@ -105,10 +105,10 @@ pub fn initialize(model: &Model, settings: &Settings) -> Result<Settings, Static
 }
 
 /// A statically initialized settings file for a pose (degrees) and the
-/// passive switches, with the lab's 0.5 s duration and the reference passive
-/// constants: what `jumper init` writes.
+/// passive switches, with the lab's 0.5 s duration, the reference passive
+/// constants and the model file's parameters: what `jumper init` writes
+/// without `--param`.
 pub fn initial_settings(
-    model: &Model,
     pose: Pose,
     ground: bool,
     ligament: bool,
@@ -122,7 +122,8 @@ pub fn initial_settings(
             ligaments: None,
         },
         controls: Controls::default(),
+        model: Default::default(),
         optimize: None,
     };
-    initialize(model, &settings)
+    initialize(&settings.model(), &settings)
 }

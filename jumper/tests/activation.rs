@@ -4,7 +4,7 @@
 
 use integrators::{Method, Options, Output, solve_ivp};
 use jumper::activation::{ActivatedJumper, ActivationDynamics, PeakTorques, simulate_activated};
-use jumper::eom::{Model, NQ};
+use jumper::eom::NQ;
 use jumper::optimize::Envelopes;
 use jumper::settings::{Pose, Settings};
 use jumper::simulate::{Joints, Jumper, NY, SimOptions, simulate};
@@ -38,7 +38,7 @@ fn activation_follows_the_closed_form_of_eq_3() {
     // starting at zero: Eq. 3 is then linear in a, a' = k (x - a) with
     // k = x / tau_rise + 1 / tau_fall, so a(t) = x (1 - exp(-k t)). The
     // activations do not depend on the skeleton, which falls meanwhile.
-    let settings = statics::initial_settings(&Model::default(), Pose::default(), false, false)
+    let settings = statics::initial_settings(Pose::default(), false, false)
         .expect("the default pose initializes");
     let jumper = Jumper::new(&settings).unwrap();
     let peaks = PeakTorques::of_envelopes(&Envelopes::DEFAULT);
@@ -81,9 +81,7 @@ fn a_static_file_stays_still_with_activation_dynamics() {
     // Each activation starts at its excitation, so the static torques hold
     // the pose (statics::initial_settings solves for them independently).
     for (ground, ligament) in [(false, false), (true, false), (false, true), (true, true)] {
-        let settings =
-            statics::initial_settings(&Model::default(), Pose::default(), ground, ligament)
-                .unwrap();
+        let settings = statics::initial_settings(Pose::default(), ground, ligament).unwrap();
         let jumper = Jumper::new(&settings).unwrap();
         let peaks = PeakTorques::of_envelopes(&Envelopes::DEFAULT);
         let run = simulate_activated(&jumper, SLOW, peaks, &SimOptions::default()).unwrap();

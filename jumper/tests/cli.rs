@@ -305,3 +305,53 @@ fn a_pose_angle_past_180_degrees_is_an_error_naming_the_key() {
     let out = run_ok(["init", "--knee", "150"]);
     assert!(String::from_utf8_lossy(&out.stderr).contains("anatomical range"));
 }
+
+/// `jumper init --param` writes the overrides into `[model]` and holds the
+/// changed jumper still (F_N = m' g', m' summed from the parameter list);
+/// `simulate` reports them; an unknown name or a bad value names the flag.
+#[test]
+fn init_param_changes_the_model_and_simulate_reports_it() {
+    let dir = scratch("param");
+    let path = dir.join("heavy.toml");
+    run_ok([
+        "init",
+        "--param",
+        "m_trunk=70",
+        "-o",
+        path.to_str().unwrap(),
+    ]);
+    let settings = Settings::load(&path).unwrap();
+    assert_eq!(settings.model.get("m_trunk"), Some(&70.0));
+    let mass: f64 = jumper::eom::PARAMETERS
+        .iter()
+        .filter(|p| p.unit == "kg")
+        .map(|p| if p.name == "m_trunk" { 70.0 } else { p.default })
+        .sum();
+    let weight = mass * Model::default().params().g;
+    let out = run_ok(["simulate", "--json", "--settings", path.to_str().unwrap()]);
+    let v = json(&out);
+    let f = v["final_normal_force"].as_f64().unwrap();
+    assert!((f - weight).abs() < 1e-6 * weight, "{f} vs {weight}");
+    assert_eq!(v["model"]["m_trunk"].as_f64(), Some(70.0));
+    let out = run_ok(["simulate", "--settings", path.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("m_trunk = 70 kg (model file: 55.767)"),
+        "{text}"
+    );
+
+    for (arg, says) in [
+        ("m_trunkk=70", "model.m_trunkk"),
+        ("m_foot=-1", "must be positive"),
+        ("m_trunk", "NAME=VALUE"),
+        ("m_trunk=heavy", "not a number"),
+    ] {
+        let out = run(["init", "--param", arg]);
+        assert_eq!(out.status.code(), Some(2), "{arg}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains("--param") && err.contains(says),
+            "{arg}: {err}"
+        );
+    }
+}

@@ -505,10 +505,7 @@ fn the_editor_and_the_report_warn_where_torques_leave_the_envelope() {
         "/examples/settings/task1-no-passive.toml"
     );
     let settings = Settings::load(std::path::Path::new(path)).unwrap();
-    let h = harness(JumperApp::with_settings(
-        jumper::eom::Model::default(),
-        settings.clone(),
-    ));
+    let h = harness(JumperApp::with_settings(settings.clone()));
     let app = h.state();
     assert_eq!(app.settings, settings, "warned, not clamped");
     let run = app.run.as_ref().unwrap();

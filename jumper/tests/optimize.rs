@@ -17,7 +17,7 @@ use jumper::simulate::{SimOptions, simulate};
 use jumper::statics;
 
 fn static_settings() -> Settings {
-    statics::initial_settings(&Model::default(), Pose::default(), false, false).unwrap()
+    statics::initial_settings(Pose::default(), false, false).unwrap()
 }
 
 #[test]
@@ -506,8 +506,7 @@ fn jumper_optimize_writes_a_file_that_reproduces_its_height() {
 #[test]
 fn the_guess_torques_reproduce_the_prescribed_path() {
     for (ground, ligament) in [(false, false), (true, true)] {
-        let base = statics::initial_settings(&Model::default(), Pose::default(), ground, ligament)
-            .unwrap();
+        let base = statics::initial_settings(Pose::default(), ground, ligament).unwrap();
         let model = Model::default();
         let path = guess::start_path(0, base.controls.duration);
         let tf = base.controls.duration;
@@ -665,13 +664,8 @@ fn saved_optima_meet_every_constraint_when_resimulated() {
         assert_eq!(envelope::check(&s, &r.samples), [], "{name}");
         assert!(r.summary.max_jump_height > 0.13, "{name}: a jump");
         if name.starts_with("task9") {
-            let rest = statics::initial_settings(
-                &Model::default(),
-                s.pose,
-                s.passive.ground,
-                s.passive.ligament,
-            )
-            .unwrap();
+            let rest =
+                statics::initial_settings(s.pose, s.passive.ground, s.passive.ligament).unwrap();
             assert_eq!(s.controls.toe, rest.controls.toe, "{name}: toe locked");
             assert_eq!(
                 s.controls.ankle, rest.controls.ankle,

@@ -298,7 +298,7 @@ fn takeoff_is_located_where_the_normal_force_crosses_zero() {
 #[test]
 fn hyperextension_is_reported_with_its_time() {
     // Strong knee extension with ligaments off drives the knee past 0.
-    let mut settings = initial_settings(&Model::default(), Pose::default(), false, false).unwrap();
+    let mut settings = initial_settings(Pose::default(), false, false).unwrap();
     for node in settings.controls.knee.iter_mut() {
         *node += 400.0;
     }
@@ -334,7 +334,7 @@ fn step_budget_failure_keeps_the_partial_time_series() {
 
 #[test]
 fn overflowing_passive_torque_is_a_typed_error() {
-    let mut settings = initial_settings(&Model::default(), Pose::default(), true, false).unwrap();
+    let mut settings = initial_settings(Pose::default(), true, false).unwrap();
     settings.passive.ground_contact = Some(GroundContact {
         stiffness: 1e308,
         damping: 1e308,

@@ -74,7 +74,7 @@ fn statically_initialized_jumper_stays_still_with_body_weight_on_the_floor() {
     let model = Model::default();
     let weight = model.total_mass() * model.params().g;
     for (ground, ligament) in COMBINATIONS {
-        let settings = initial_settings(&model, Pose::default(), ground, ligament).unwrap();
+        let settings = initial_settings(Pose::default(), ground, ligament).unwrap();
         let q0 = settings.pose.q0();
         let result = simulate(&settings, &SimOptions::default()).unwrap();
         assert!((result.summary.final_time - 0.5).abs() < 1e-12);
@@ -100,13 +100,12 @@ fn statically_initialized_jumper_stays_still_with_body_weight_on_the_floor() {
 
 #[test]
 fn other_poses_stay_still_too() {
-    let model = Model::default();
     let pose = Pose {
         ankle: 20.0,
         knee: 60.0,
         hip: 50.0,
     };
-    let settings = initial_settings(&model, pose, true, true).unwrap();
+    let settings = initial_settings(pose, true, true).unwrap();
     let options = SimOptions {
         integrator: Integrator::Bdf,
         ..SimOptions::default()
@@ -125,4 +124,56 @@ fn non_finite_poses_are_errors_naming_the_joint() {
     let model = Model::default();
     let e = static_torques(&model, &Passive::NONE, [0.0, f64::NAN, 1.0, 1.0]).unwrap_err();
     assert!(e.to_string().contains("ankle"), "{e}");
+}
+
+/// The total mass of the model file's parameter list with `overrides` in
+/// place: summed here from the list's masses (by unit), not by the model.
+fn total_mass_with(overrides: &[(&str, f64)]) -> f64 {
+    jumper::eom::PARAMETERS
+        .iter()
+        .filter(|p| p.unit == "kg")
+        .map(|p| {
+            overrides
+                .iter()
+                .find(|(name, _)| *name == p.name)
+                .map_or(p.default, |&(_, v)| v)
+        })
+        .sum()
+}
+
+/// A `[model]` override is the model the lab simulates. A heavier trunk
+/// under the Moon's gravity, initialized for that model, holds the pose
+/// with F_N = m' g' (m' summed from the parameter list); the model file's
+/// holding torques, left in the same file, do not hold that jumper still.
+#[test]
+fn a_model_override_is_the_model_that_is_simulated_and_initialized() {
+    let overrides = [("m_trunk", 70.0), ("g", 1.62)];
+    let mut settings = initial_settings(Pose::default(), true, true).unwrap();
+    settings.model = overrides.iter().map(|&(k, v)| (k.to_string(), v)).collect();
+    let weight = total_mass_with(&overrides) * 1.62;
+    let drift = |settings: &jumper::settings::Settings| {
+        // A failed run (the jumper thrown out of range) moved too.
+        let Ok(result) = simulate(settings, &SimOptions::default()) else {
+            return (f64::INFINITY, f64::NAN);
+        };
+        let q0 = settings.pose.q0();
+        let drift = result
+            .samples
+            .iter()
+            .flat_map(|s| s.q.iter().zip(&q0).map(|(q, q0)| (q - q0).abs()))
+            .fold(0.0, f64::max);
+        (drift, result.samples[0].normal_force)
+    };
+    let (moved, _) = drift(&settings);
+    assert!(
+        moved > 0.01,
+        "the file's torques held a different jumper: {moved} rad"
+    );
+    let settings = jumper::statics::initialize(&settings.model(), &settings).unwrap();
+    let (still, f0) = drift(&settings);
+    assert!(still < 1e-6, "joint drift {still} rad");
+    assert!(
+        (f0 - weight).abs() < 1e-6 * weight,
+        "F_N {f0} vs m' g' = {weight}"
+    );
 }

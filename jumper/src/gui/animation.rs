@@ -263,6 +263,19 @@ impl JumperApp {
                 ui.label("Passive torques");
                 ui.label(passive_text(&run.settings.passive));
                 ui.end_row();
+                let model = &run.settings.model;
+                if !model.is_empty() {
+                    // Name = value here (the column is narrow); units and
+                    // the model file's defaults on hover.
+                    let lines: Vec<String> =
+                        model.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+                    ui.label("Model").on_hover_text(format!(
+                        "The settings file's [model] overrides of jumper/models/jumper.model:\n{}",
+                        run.settings.model_changes().join("\n")
+                    ));
+                    ui.label(RichText::new(lines.join("\n")).monospace());
+                    ui.end_row();
+                }
             });
         ui.add_space(4.0);
         if let Some(e) = self.sim_error.as_ref().filter(|_| !self.showing_best()) {

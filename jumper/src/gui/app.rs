@@ -11,7 +11,6 @@ use eframe::egui::{self, Color32, Key, KeyboardShortcut, Modifiers, Rect, RichTe
 
 use super::sim_bridge::{self, Run};
 use super::undo::History;
-use crate::eom::Model;
 use crate::settings::Settings;
 
 /// The file name the Save/Load field starts with.
@@ -100,7 +99,7 @@ pub enum QuitState {
 
 /// The interactive simulator.
 pub struct JumperApp {
-    pub model: Model,
+    /// What is being edited; its `[model]` table, if any, sets the model.
     pub settings: Settings,
     /// The settings as last saved or loaded (or as started): the unsaved-changes reference.
     pub baseline: Settings,
@@ -156,9 +155,8 @@ impl Default for JumperApp {
 impl JumperApp {
     /// The default pose, statically initialized and simulated.
     pub fn new() -> Self {
-        let model = Model::default();
         let settings = Settings::default();
-        let mut app = Self::with_settings(model, settings);
+        let mut app = Self::with_settings(settings);
         app.perform(Action::Initialize);
         app.history = History::default();
         app.previous = None;
@@ -169,9 +167,8 @@ impl JumperApp {
     }
 
     /// The app with these settings, simulated (no Initialize).
-    pub fn with_settings(model: Model, settings: Settings) -> Self {
+    pub fn with_settings(settings: Settings) -> Self {
         let mut app = Self {
-            model,
             baseline: settings.clone(),
             settings,
             file_field: DEFAULT_FILE.to_string(),
@@ -263,7 +260,7 @@ impl JumperApp {
     /// never a panic.
     pub fn resimulate(&mut self) {
         let start = Instant::now();
-        match sim_bridge::simulate(&self.model, &self.settings) {
+        match sim_bridge::simulate(&self.settings) {
             Ok(run) => {
                 self.sim_error = None;
                 let tf = run.duration();
@@ -319,7 +316,7 @@ impl JumperApp {
                     }
                     return;
                 }
-                match sim_bridge::initialize(&self.model, &self.settings) {
+                match sim_bridge::initialize(&self.settings) {
                     Ok(s) => {
                         self.apply_edit(s);
                         self.info("Initialized: static torques hold the pose still.");
@@ -381,7 +378,7 @@ impl JumperApp {
         if j >= 4 {
             return;
         }
-        match sim_bridge::initialize(&self.model, &self.settings) {
+        match sim_bridge::initialize(&self.settings) {
             Ok(s) => {
                 let mut next = self.settings.clone();
                 *next.controls.curves_mut()[j] = *s.controls.curves()[j];
@@ -671,7 +668,7 @@ impl JumperApp {
         {
             return;
         }
-        match sim_bridge::simulate(&self.model, best) {
+        match sim_bridge::simulate(best) {
             Ok(run) => {
                 self.anim.time = self.anim.time.min(run.duration());
                 self.optimization_run = Some(run);

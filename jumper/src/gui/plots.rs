@@ -4,7 +4,6 @@
 
 use eframe::egui::{self, Color32};
 use egui_plot::{GridInput, GridMark, HLine, Legend, Line, Plot, PlotPoint, PlotPoints, VLine};
-use nalgebra::SVector;
 
 use super::app::{JumperApp, shown};
 use super::sim_bridge::Run;
@@ -37,7 +36,7 @@ impl JumperApp {
         let h = ((avail.y - gap) / 2.0).max(60.0);
         let tf = run.duration();
         let time = self.anim.time;
-        let standing = self.model.com(&SVector::zeros()).y;
+        let standing = run.summary.standing_height;
         let mut scrub = None;
         ui.horizontal_top(|ui| {
             ui.spacing_mut().item_spacing = egui::vec2(gap, gap);

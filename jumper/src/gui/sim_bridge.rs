@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 use egui_plot::PlotPoint;
 
-use crate::eom::{self, Model};
+use crate::eom;
 use crate::optimize::envelope::{self, Excursion};
 use crate::settings::Settings;
 use crate::simulate::{Jumper, SimOptions, SimResult, simulate_jumper};
@@ -95,13 +95,13 @@ impl Run {
 }
 
 /// The settings with every node set to the static torques of its pose and
-/// passive selection (the Initialize button).
-pub fn initialize(model: &Model, settings: &Settings) -> Result<Settings, String> {
-    crate::statics::initialize(model, settings).map_err(|e| e.to_string())
+/// passive selection (the Initialize button), for their model.
+pub fn initialize(settings: &Settings) -> Result<Settings, String> {
+    crate::statics::initialize(&settings.model(), settings).map_err(|e| e.to_string())
 }
 
-/// Simulates `settings` and builds the plot data.
-pub fn simulate(model: &Model, settings: &Settings) -> Result<Run, String> {
+/// Simulates `settings` (with their model) and builds the plot data.
+pub fn simulate(settings: &Settings) -> Result<Run, String> {
     let d = settings.controls.duration;
     if !(d.is_finite() && d > 0.0 && d <= MAX_DURATION) {
         return Err(format!(
@@ -110,7 +110,7 @@ pub fn simulate(model: &Model, settings: &Settings) -> Result<Run, String> {
         ));
     }
     let start = Instant::now();
-    let jumper = Jumper::with_model(model.clone(), settings).map_err(|e| e.to_string())?;
+    let jumper = Jumper::new(settings).map_err(|e| e.to_string())?;
     let options = SimOptions {
         max_steps: MAX_STEPS,
         ..SimOptions::default()

@@ -190,13 +190,9 @@ mod tests {
 
     /// A best whose only distinguishing numbers are its height and violation.
     fn best(height: f64, violation: f64, evaluation: usize, phase: Phase) -> Best {
-        let settings = crate::statics::initial_settings(
-            &crate::eom::Model::default(),
-            crate::settings::Pose::default(),
-            false,
-            false,
-        )
-        .unwrap();
+        let settings =
+            crate::statics::initial_settings(crate::settings::Pose::default(), false, false)
+                .unwrap();
         Best {
             settings,
             assessment: Assessment {

@@ -258,7 +258,7 @@ pub fn optimize_path(
     mut stop: impl FnMut() -> bool,
 ) -> (Path, sqp::SqpStop) {
     let settings = &problem.base;
-    let model = Model::default();
+    let model = settings.model();
     let tf = settings.controls.duration;
     let margin = 0.5_f64.to_radians();
     let mut lower = vec![0.0];
@@ -343,7 +343,7 @@ fn probe_groups(
 /// `settings` with every node set to the path's torque at its time (free
 /// and locked alike: the caller decides which to keep).
 pub fn path_settings(settings: &Settings, path: &Path) -> Option<Settings> {
-    let model = Model::default();
+    let model = settings.model();
     let tf = settings.controls.duration;
     let quintics = Quintics::new(&model, path, settings.pose.q0(), tf)?;
     let passive = settings.passive.model();
@@ -401,7 +401,7 @@ pub fn track(
     mut stop: impl FnMut(usize) -> bool,
 ) -> (DVector<f64>, f64, usize) {
     use rayon::prelude::*;
-    let model = Model::default();
+    let model = problem.base.model();
     let tf = problem.base.controls.duration;
     let Some(quintics) = Quintics::new(&model, path, problem.base.pose.q0(), tf) else {
         return (x0, f64::INFINITY, 0);

@@ -1772,7 +1772,7 @@ fn path_states(
     path: &guess::Path,
     base: &Settings,
 ) -> Option<Vec<crate::simulate::State>> {
-    let model = crate::eom::Model::default();
+    let model = base.model();
     let tf = base.controls.duration;
     let quintics = guess::Quintics::new(&model, path, base.pose.q0(), tf)?;
     let bounds = ms.boundaries();

@@ -424,7 +424,7 @@ pub fn assess_result(
         (height, violation)
     } else if let Some(last) = samples[..cut].last() {
         let w = scan(&samples[..cut], config, &checks);
-        let g = summary.body_weight / crate::eom::Model::default().total_mass();
+        let g = settings.model().params().g;
         let hdot = last.com_velocity[1];
         let h = last.com[1] + hdot.signum() * hdot * hdot / (2.0 * g) - summary.standing_height;
         let early = (settings.controls.duration - last.t).max(0.0) / TAKEOFF_TIME_SCALE;
