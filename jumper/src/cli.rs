@@ -115,11 +115,7 @@ pub fn run_init(args: &InitArgs) -> ExitCode {
         knee: args.knee,
         hip: args.hip,
     };
-    for (flag, deg) in [
-        ("ankle", pose.ankle),
-        ("knee", pose.knee),
-        ("hip", pose.hip),
-    ] {
+    for (flag, deg) in pose.angles() {
         if !deg.is_finite() || deg.abs() > MAX_POSE_DEG {
             return fail(
                 EXIT_USAGE,
@@ -180,21 +176,17 @@ pub fn run_init(args: &InitArgs) -> ExitCode {
 /// ([`JOINT_RANGES`]): allowed (the lab may explore it), but the summary
 /// will report the joint past its limit from t = 0.
 fn pose_warnings(pose: &Pose) -> Vec<String> {
-    [
-        ("ankle", pose.ankle),
-        ("knee", pose.knee),
-        ("hip", pose.hip),
-    ]
-    .into_iter()
-    .zip(&JOINT_RANGES[1..])
-    .filter(|((_, deg), r)| *deg < r.extension_deg || *deg > r.flexion_deg)
-    .map(|((joint, deg), r)| {
-        format!(
-            "the {joint} at {deg} degrees is outside its anatomical range ({} to {} degrees)",
-            r.extension_deg, r.flexion_deg
-        )
-    })
-    .collect()
+    pose.angles()
+        .into_iter()
+        .zip(&JOINT_RANGES[1..])
+        .filter(|((_, deg), r)| *deg < r.extension_deg || *deg > r.flexion_deg)
+        .map(|((joint, deg), r)| {
+            format!(
+                "the {joint} at {deg} degrees is outside its anatomical range ({} to {} degrees)",
+                r.extension_deg, r.flexion_deg
+            )
+        })
+        .collect()
 }
 
 /// The JSON report of `jumper simulate --json`: the summary's keys at the top

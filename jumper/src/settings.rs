@@ -141,6 +141,15 @@ impl Default for Pose {
 }
 
 impl Pose {
+    /// The three settable angles, (joint, degrees), in joint order.
+    pub fn angles(&self) -> [(&'static str, f64); 3] {
+        [
+            ("ankle", self.ankle),
+            ("knee", self.knee),
+            ("hip", self.hip),
+        ]
+    }
+
     /// The initial generalized coordinates `q = [toe, ankle, knee, hip]` in rad.
     pub fn q0(&self) -> [f64; 4] {
         [
@@ -352,12 +361,8 @@ impl Settings {
 
     /// Value checks shared by loading, saving and [`Settings::validate`].
     fn check(&self) -> Result<(), Problem> {
-        let pose = &self.pose;
-        for (key, value) in [
-            ("pose.ankle", pose.ankle),
-            ("pose.knee", pose.knee),
-            ("pose.hip", pose.hip),
-        ] {
+        for (joint, value) in self.pose.angles() {
+            let key = &format!("pose.{joint}");
             finite(key, value)?;
             if value.abs() > MAX_POSE_DEG {
                 return Err(Problem::new(
