@@ -100,3 +100,38 @@ fn bad_vectors_are_clear_errors() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("--u: value 2 is not a finite number"), "{err}");
 }
+
+/// `--settings` takes the model from the file's `[model]` table: with
+/// gravity halved, the gravity terms halve (they are linear in g) and the
+/// mass matrix stays; a file without the table gives the default model's
+/// numbers.
+#[test]
+fn settings_give_the_model_of_their_model_table() {
+    let dir = common::scratch("eom-settings");
+    let plain = dir.join("plain.toml");
+    let half = dir.join("half-g.toml");
+    run_ok(["init", "-o", plain.to_str().unwrap()]);
+    run_ok(["init", "--param", "g=4.905", "-o", half.to_str().unwrap()]);
+    let eom = |file: Option<&std::path::Path>| {
+        let mut args = vec!["eom", "--q", "0,0.5,1,1", "--json"];
+        if let Some(f) = file {
+            args.extend(["--settings", f.to_str().unwrap()]);
+        }
+        json(&run_ok(args))
+    };
+    let default = eom(None);
+    assert_eq!(eom(Some(&plain)), default);
+    let halved = eom(Some(&half));
+    for (h, d) in numbers(&halved["gravity"])
+        .iter()
+        .zip(numbers(&default["gravity"]))
+    {
+        assert!(
+            (h - 0.5 * d).abs() < 1e-12 * d.abs().max(1.0),
+            "{h} vs {d} / 2"
+        );
+    }
+    assert_eq!(halved["mass_matrix"], default["mass_matrix"]);
+    let out = run(["eom", "--q", "0,0,0,0", "--settings", "/nonexistent.toml"]);
+    assert_eq!(out.status.code(), Some(2));
+}
