@@ -7,10 +7,11 @@
 //! cargo run --release -p jumper --example activation -- jumper/examples/settings/task1-no-passive.toml
 //! ```
 //!
-//! The peak torques are the most the file's envelopes allow (`[optimize.envelope]`,
-//! by default 1.4 T0 of `Envelopes::DEFAULT`), so a curve above a peak is
-//! clipped there (the first line counts the nodes above); the time
-//! constants are illustrative, not fitted to a muscle.
+//! The generators are the file's `[activation]` table's (by default their
+//! maxima follow the file's envelopes, `[optimize.envelope]`: T0 at rest),
+//! so a curve above its generator's maximum at rest is clipped there (the
+//! first line counts the nodes above); the time constants are
+//! illustrative, not fitted to a muscle.
 
 use jumper::activation::{ActivationDynamics, simulate_activated};
 use jumper::optimize::envelope;
@@ -33,16 +34,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let torque_driven = simulate_jumper(&jumper, &options)?;
     let peaks = table.peaks(&envelope::of_settings(&settings).0);
     let c = &settings.controls;
+    let (ext, flex) = peaks.isometric();
     let clipped = [&c.toe, &c.ankle, &c.knee, &c.hip]
         .iter()
         .enumerate()
         .map(|(j, nodes)| {
-            let (ext, flex) = (peaks.extension[j], peaks.flexion[j]);
-            nodes.iter().filter(|&&t| t > ext || -t > flex).count()
+            nodes
+                .iter()
+                .filter(|&&t| t > ext[j] || -t > flex[j])
+                .count()
         })
         .sum::<usize>();
     let total = 4 * NODES;
-    println!("{path}: {clipped} of {total} nodes above their generator's peak (clipped)");
+    println!(
+        "{path}: {clipped} of {total} nodes above their generator's maximum at rest (clipped)"
+    );
     println!("| tau_rise (ms) | tau_fall (ms) | jump height at tf (m) | right-hand sides |");
     println!("|---|---|---|---|");
     let s = &torque_driven.summary;

@@ -6,14 +6,25 @@
 //!
 //! ```text
 //! a' = (x^2 - x a) / tau_rise + (x - a) / tau_fall,   0 <= x, a <= 1,
-//! T  = P_ext a_ext - P_flex a_flex                     (N m, positive in extension)
+//! T  = a_ext P_ext s_ext(w) - a_flex P_flex s_flex(w)  (N m, positive in extension)
 //! ```
 //!
+//! `s(w)` is the generator's torque-angular-velocity shape (by default the
+//! optimizer's envelope of that joint over its peak `E T0`: 1 / E at rest,
+//! falling hyperbolically to 0 at `w_max` when the joint moves the
+//! generator's way, rising to 1 when it is forced the other way), as in the
+//! torque generators of King & Yeadon's jumping models (maximum voluntary
+//! torque as a function of angular velocity, times activation). With it,
+//! every activated jump stays inside the envelope by construction, as a
+//! muscle does. With `force_velocity = false` in `[activation]`, `s = 1`.
+//!
 //! The excitations come from the settings file's torque curves, as the
-//! fraction of each generator's peak torque `P` the curve asks for
-//! (`x_ext = clamp(T / P_ext, 0, 1)`, `x_flex = clamp(-T / P_flex, 0, 1)`),
-//! so with instant activation (`tau -> 0`) the jump is the torque-driven one.
-//! [`PeakTorques::of_envelopes`] takes the peaks from the optimizer's
+//! fraction of each generator's isometric maximum `P s(0)` the curve asks for
+//! (`x_ext = clamp(T / (P_ext s_ext(0)), 0, 1)`, likewise the flexor for
+//! `-T`), so a curve value is the torque its joint gets at rest with full,
+//! settled activation: a statically initialized file holds still, and with
+//! instant activation (`tau -> 0`) and `s = 1` the jump is the torque-driven
+//! one. [`PeakTorques::of_envelopes`] takes the peaks from the optimizer's
 //! envelopes (the most each allows, `E T0`; defaults cited in `SOURCES.md`).
 //! The peak is part of the model, not only a clip: Eq. 3's rise is faster at
 //! high excitation, so the same curve with larger peaks (smaller `x`) lags
@@ -78,11 +89,17 @@ impl ActivationDynamics {
     }
 }
 
-/// Peak torques of the two generators of each joint, N m (magnitudes).
+/// Peak torques of the two generators of each joint, N m (magnitudes), and
+/// their torque-angular-velocity shape.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PeakTorques {
     pub extension: Joints,
     pub flexion: Joints,
+    /// With `Some(e)`, each generator's maximum at joint speed `w` is its
+    /// peak times `e`'s envelope there over the envelope's peak
+    /// ([`Envelopes::limits`] over [`Envelopes::peak`]); `None`: the peak at
+    /// every speed.
+    pub force_velocity: Option<Envelopes>,
 }
 
 impl PeakTorques {
@@ -90,19 +107,48 @@ impl PeakTorques {
     /// ([`Envelopes::peak`]: `E T0`, the eccentric asymptote, reached only
     /// when the joint is forced the other way), so no jump inside the
     /// envelopes, an optimum's included, is clipped.
+    /// Without force-velocity (`force_velocity: None`).
     pub fn of_envelopes(e: &Envelopes) -> Self {
         PeakTorques {
             extension: Joints::from_fn(|j, _| e.peak(j).0),
             flexion: Joints::from_fn(|j, _| e.peak(j).1),
+            force_velocity: None,
         }
     }
 
+    /// The largest torques of `joint`'s extensor and flexor (magnitudes, N m)
+    /// at joint speed `u` (rad/s, positive in flexion): `P s(w)`.
+    #[inline]
+    pub fn maxima(&self, joint: usize, u: f64) -> (f64, f64) {
+        let (ext, flex) = (self.extension[joint], self.flexion[joint]);
+        match &self.force_velocity {
+            None => (ext, flex),
+            Some(e) => {
+                let (lo, hi) = e.limits(joint, u);
+                let (peak_ext, peak_flex) = e.peak(joint);
+                (ext * hi / peak_ext, flex * -lo / peak_flex)
+            }
+        }
+    }
+
+    /// The largest torques of each joint's two generators at rest: what a
+    /// curve value must reach for full excitation.
+    pub fn isometric(&self) -> (Joints, Joints) {
+        let at_rest = |j| self.maxima(j, 0.0);
+        (
+            Joints::from_fn(|j, _| at_rest(j).0),
+            Joints::from_fn(|j, _| at_rest(j).1),
+        )
+    }
+
     /// The joint torques of the activations in `y` (N m, positive in
-    /// extension): `P_ext a_ext - P_flex a_flex`.
+    /// extension): `a_ext P_ext s_ext(w) - a_flex P_flex s_flex(w)` at the
+    /// joint speeds of `y`.
     pub fn torques(&self, y: &ActivatedState) -> Joints {
-        let ext = y.fixed_rows::<NQ>(NY);
-        let flex = y.fixed_rows::<NQ>(NY + NQ);
-        self.extension.component_mul(&ext) - self.flexion.component_mul(&flex)
+        Joints::from_fn(|j, _| {
+            let (ext, flex) = self.maxima(j, y[NQ + j]);
+            ext * y[NY + j] - flex * y[NY + NQ + j]
+        })
     }
 
     /// An error naming the first peak that is not a positive number.
@@ -128,6 +174,8 @@ pub struct ActivatedJumper<'a> {
     jumper: &'a Jumper,
     dynamics: ActivationDynamics,
     peaks: PeakTorques,
+    /// The generators' maxima at rest ([`PeakTorques::isometric`]).
+    isometric: (Joints, Joints),
 }
 
 impl<'a> ActivatedJumper<'a> {
@@ -136,16 +184,17 @@ impl<'a> ActivatedJumper<'a> {
             jumper,
             dynamics,
             peaks,
+            isometric: peaks.isometric(),
         }
     }
 
     /// The excitations at `t`: `(extensors, flexors)`, each in [0, 1].
     pub fn excitations(&self, t: f64) -> (Joints, Joints) {
         let wanted = self.jumper.actuator_torques(t);
-        let fraction = |t: f64, peak: f64| (t / peak).clamp(0.0, 1.0);
+        let fraction = |t: f64, most: f64| (t / most).clamp(0.0, 1.0);
         (
-            wanted.zip_map(&self.peaks.extension, fraction),
-            (-wanted).zip_map(&self.peaks.flexion, fraction),
+            wanted.zip_map(&self.isometric.0, fraction),
+            (-wanted).zip_map(&self.isometric.1, fraction),
         )
     }
 
@@ -294,6 +343,7 @@ pub struct Activation {
 /// tau_fall = 0.200                          # s (default)
 /// extension = [300.0, 400.0, 500.0, 500.0]  # N m, toe..hip (default: the envelopes' peaks)
 /// flexion = [300.0, 400.0, 500.0, 500.0]    # N m (default: the envelopes' peaks)
+/// force_velocity = true                     # the maxima follow the envelopes (default)
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -309,6 +359,10 @@ pub struct ActivationSettings {
     /// Flexor peak torques (magnitudes), N m; `None`: the envelopes'.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub flexion: Option<[f64; NQ]>,
+    /// Whether each generator's maximum follows its joint's
+    /// torque-angular-velocity envelope (default true; false: the peak at
+    /// every speed, and the envelope is only the optimizer's constraint).
+    pub force_velocity: bool,
 }
 
 impl Default for ActivationSettings {
@@ -319,6 +373,7 @@ impl Default for ActivationSettings {
             tau_fall: d.tau_fall,
             extension: None,
             flexion: None,
+            force_velocity: true,
         }
     }
 }
@@ -331,12 +386,14 @@ impl ActivationSettings {
         }
     }
 
-    /// The peaks: the table's, or else those of `envelopes`.
+    /// The peaks: the table's, or else those of `envelopes`, and with
+    /// `force_velocity` the shape of `envelopes`.
     pub fn peaks(&self, envelopes: &Envelopes) -> PeakTorques {
         let default = PeakTorques::of_envelopes(envelopes);
         PeakTorques {
             extension: self.extension.map_or(default.extension, Joints::from),
             flexion: self.flexion.map_or(default.flexion, Joints::from),
+            force_velocity: self.force_velocity.then_some(*envelopes),
         }
     }
 
@@ -375,8 +432,13 @@ impl ActivationSettings {
             (None, None) => "peak torques from the envelopes".to_string(),
             (e, f) => format!("{}, {}", peaks("extension", e), peaks("flexion", f)),
         };
+        let shape = if self.force_velocity {
+            "torque-velocity from the envelopes"
+        } else {
+            "no torque-velocity"
+        };
         format!(
-            "tau_rise {} ms, tau_fall {} ms; {peaks}",
+            "tau_rise {} ms, tau_fall {} ms; {peaks}; {shape}",
             milliseconds(self.tau_rise),
             milliseconds(self.tau_fall),
         )

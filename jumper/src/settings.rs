@@ -35,14 +35,15 @@
 //!   defaults. Masses, inertias and `g` must be positive. The structure
 //!   (bodies, joints) is the model file's; change that there and rebuild.
 //! - `[activation]`: activation dynamics in front of the joints (seed
-//!   Eq. 3): `tau_rise`, `tau_fall` (s; default 20 and 200 ms) and the
+//!   Eq. 3): `tau_rise`, `tau_fall` (s; default 20 and 200 ms), the
 //!   generators' peak torques `extension`, `flexion` (N m, four each;
-//!   default the envelopes' peaks); the curves are then excitations
-//!   ([`crate::activation::ActivationSettings`]).
+//!   default the envelopes' peaks) and `force_velocity` (default true: the
+//!   generators' maxima follow the envelopes); the curves are then
+//!   excitations ([`crate::activation::ActivationSettings`]).
 //! - `[optimize]`: the optimizer's problem and method (free curves,
 //!   actuator envelopes, tolerances; [`crate::optimize::OptimizeSettings`],
 //!   every key defaulted). The simulation reads only its envelopes: to warn
-//!   where a torque leaves them, and for `[activation]`'s default peaks.
+//!   where a torque leaves them, and for `[activation]`'s generators.
 //!
 //! Keys left out of an override table keep their reference values, so
 //! `[passive.ligaments]` with only `joint_damping = 0.1` adds damping to the
@@ -110,7 +111,7 @@ const TABLE_COMMENTS: [(&str, &str); 4] = [
     ),
     (
         "[activation]",
-        "the curves are excitations (seed Eq. 3): time constants in s, peak torques in N m",
+        "the curves are excitations (seed Eq. 3): time constants in s, peak torques in N m, torque-velocity on or off",
     ),
 ];
 
@@ -1083,6 +1084,7 @@ hip   = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10.5]
             activation: Some(ActivationSettings {
                 tau_rise: 0.1 + 0.2,
                 extension: Some([300.000_000_000_1, 1e-300, f64::MAX, 5e-324]),
+                force_velocity: false,
                 ..ActivationSettings::default()
             }),
             optimize: None,

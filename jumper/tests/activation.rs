@@ -31,6 +31,7 @@ fn unclipped() -> PeakTorques {
     PeakTorques {
         extension: Joints::repeat(1000.0),
         flexion: Joints::repeat(1000.0),
+        force_velocity: None,
     }
 }
 
@@ -177,6 +178,7 @@ fn the_state_is_the_skeleton_then_the_activations() {
     let peaks = PeakTorques {
         extension: Joints::new(100.0, 200.0, 300.0, 400.0),
         flexion: Joints::new(10.0, 20.0, 30.0, 40.0),
+        force_velocity: None,
     };
     let ode = ActivatedJumper::new(&jumper, SLOW, peaks);
     let mut y = ode.initial_state();
@@ -195,6 +197,7 @@ fn the_state_is_the_skeleton_then_the_activations() {
         PeakTorques {
             extension: small,
             flexion: small,
+            force_velocity: None,
         },
     );
     let hip_max = (0..=500)
@@ -206,6 +209,64 @@ fn the_state_is_the_skeleton_then_the_activations() {
     let of = PeakTorques::of_envelopes(&e);
     assert_eq!(of.extension[2], 1.4 * e.knee.extension_t0);
     assert_eq!(of.flexion[0], 1.4 * e.toe.flexion_t0);
+}
+
+/// With force-velocity (the default table's), a generator's maximum is the
+/// Hill hyperbola of its joint, written out here from its parameters: T0
+/// at rest, `T0 (1 - w / w_max) / (1 + w / (k w_max))` while it shortens,
+/// above T0 when it is stretched; and no activated jump leaves the
+/// envelope, however hard its curves push.
+#[test]
+fn force_velocity_scales_each_generator_by_its_envelope() {
+    let e = Envelopes::DEFAULT;
+    let peaks = ActivationSettings::default().peaks(&e);
+    let knee = e.knee;
+    let hill = |w: f64| {
+        let x = w / knee.extension_omega_max;
+        knee.extension_t0 * (1.0 - x) / (1.0 + x / e.curvature)
+    };
+    // Joint speeds are positive in flexion: extending at w is u = -w.
+    for w in [0.0, 2.0, 5.0, 10.0, 19.0] {
+        let (ext, _) = peaks.maxima(2, -w);
+        assert!((ext - hill(w)).abs() < 1e-9 * knee.extension_t0, "w {w}");
+    }
+    assert_eq!(peaks.maxima(2, -knee.extension_omega_max).0, 0.0);
+    let stretched = peaks.maxima(2, 5.0).0;
+    assert!(stretched > knee.extension_t0 && stretched < 1.4 * knee.extension_t0);
+    // The flexor mirrors it: full at rest, less while the knee flexes.
+    assert!((peaks.maxima(2, 0.0).1 - knee.flexion_t0).abs() < 1e-9);
+    assert!(peaks.maxima(2, 10.0).1 < knee.flexion_t0);
+    let (ext, flex) = peaks.isometric();
+    assert!((ext[3] - e.hip.extension_t0).abs() < 1e-9);
+    assert!((flex[1] - e.ankle.flexion_t0).abs() < 1e-9);
+
+    // Curves far beyond every generator: full excitation wherever they
+    // push, and every sample's torque inside its envelope all the same
+    // (while without force-velocity the same file leaves it).
+    let mut settings = task1();
+    for curve in settings.controls.curves_mut() {
+        for (k, v) in curve.iter_mut().enumerate() {
+            *v = if k % 4 < 2 { 2000.0 } else { -2000.0 };
+        }
+    }
+    let worst = |table: ActivationSettings| {
+        let result = simulate(&activated(settings.clone(), table), &SimOptions::default());
+        let samples = match result {
+            Ok(r) => r.samples,
+            Err(err) => err.partial.expect("partial samples").samples,
+        };
+        assert!(samples.len() > 100);
+        samples
+            .iter()
+            .flat_map(|s| (0..NQ).map(move |j| e.excess(j, s.u[j], s.actuator[j])))
+            .fold(0.0, f64::max)
+    };
+    assert!(worst(ActivationSettings::default()) < 1e-9);
+    let constant = ActivationSettings {
+        force_velocity: false,
+        ..Default::default()
+    };
+    assert!(worst(constant) > 10.0);
 }
 
 /// A settings file's `[activation]` table with these time constants.
@@ -230,14 +291,21 @@ fn an_activation_table_makes_simulate_integrate_the_activations() {
     let result = simulate(&settings, &SimOptions::default()).unwrap();
 
     let torque_driven = Jumper::new(&task1()).unwrap();
-    let peaks = PeakTorques::of_envelopes(&Envelopes::DEFAULT);
-    let reference =
-        simulate_activated(&torque_driven, SLOW, peaks, &SimOptions::default()).unwrap();
+    let peaks = ActivationSettings::default().peaks(&Envelopes::DEFAULT);
+    // The reference a hundred times tighter: the plain solve at the
+    // default rtol is 1.0e-6 off in the ankle's speed at tf (this path
+    // 3.1e-7, both against rtol 1e-12).
+    let tight = SimOptions {
+        rtol: 1e-10,
+        atol: 1e-11,
+        ..SimOptions::default()
+    };
+    let reference = simulate_activated(&torque_driven, SLOW, peaks, &tight).unwrap();
     let last = result.samples.last().unwrap();
     assert_eq!(last.t, 0.5);
     let skeleton = ActivatedJumper::skeleton(&reference.final_state);
-    // Two integrations of the same sixteen states at rtol 1e-8 (different
-    // Radau settings, one with events): equal to 1e-6 relative. The speeds
+    // Two integrations of the same sixteen states (different Radau
+    // settings, one with events): equal to 1e-6 relative. The speeds
     // reach 45 rad/s after task 1's take-off, where the pinned toe pulls.
     let close = |a: f64, b: f64| (a - b).abs() < 1e-6 * b.abs().max(1.0);
     for j in 0..NQ {
@@ -263,8 +331,9 @@ fn an_activation_table_makes_simulate_integrate_the_activations() {
 
     let first = &result.samples[0];
     let curves = torque_driven.actuator_torques(0.0);
+    let (ext, flex) = peaks.isometric();
     for j in 0..NQ {
-        assert!(curves[j] > -peaks.flexion[j] && curves[j] < peaks.extension[j]);
+        assert!(curves[j] > -flex[j] && curves[j] < ext[j]);
         assert!((first.actuator[j] - curves[j]).abs() < 1e-9, "joint {j}");
     }
     let plain = simulate(&task1(), &SimOptions::default()).unwrap().summary;
@@ -285,6 +354,7 @@ fn instant_activation_from_a_settings_file_is_the_torque_driven_jump() {
         tau_fall: 1e-6,
         extension: Some([1000.0; NQ]),
         flexion: Some([1000.0; NQ]),
+        force_velocity: false,
     };
     let options = SimOptions::default();
     let instant = simulate(&activated(task1(), table), &options).unwrap();
@@ -325,8 +395,8 @@ fn a_static_file_with_an_activation_table_stays_still() {
 }
 
 /// The table's values are checked, each error naming its key and a line;
-/// the optimizer refuses activation rather than ignoring it; the command
-/// line reports the table.
+/// both optimizer methods search with the activation in the loop; the
+/// command line reports the table.
 #[test]
 fn the_activation_table_is_checked_reported_and_refused_by_the_optimizer() {
     let base = task1().to_toml_string();
@@ -367,33 +437,38 @@ fn the_activation_table_is_checked_reported_and_refused_by_the_optimizer() {
         .unwrap();
     assert_eq!((a.tau_rise, a.tau_fall), (0.015, SLOW.tau_fall));
 
+    // Both methods search with the activation in the loop: each best is an
+    // activated jump that `simulate` reproduces (a torque-driven
+    // simulation of the same nodes jumps differently). The SQP refines
+    // the file's nodes, with its larger difference step.
     let settings = activated(task1(), ActivationSettings::default());
-    let e = jumper::optimize::Optimizer::new(&settings).err().unwrap();
-    assert!(e.to_string().contains("[activation]"), "{e}");
-    assert!(e.to_string().contains("method = \"cmaes\""), "{e}");
-    // CMA-ES only simulates, so it searches with the activation in the
-    // loop: its best is an activated jump (a torque-driven simulation of
-    // the same nodes jumps differently).
-    let config = jumper::optimize::OptimizeSettings {
-        method: jumper::optimize::Method::Cmaes,
-        free_curves: vec!["knee".into()],
-        max_evaluations: 8,
-        population: 4,
-        starts: 1,
-        refine_fraction: 0.0,
-        ..Default::default()
-    };
-    let optimizer = jumper::optimize::Optimizer::with_config(&settings, config).unwrap();
-    let best = optimizer
-        .run(&std::sync::atomic::AtomicBool::new(false), |_| {})
-        .best;
-    assert!(best.settings.activation.is_some());
-    let again = simulate(&best.settings, &SimOptions::default()).unwrap();
-    assert_eq!(again.summary.max_jump_height, best.assessment.height);
-    let mut torque_driven = best.settings.clone();
-    torque_driven.activation = None;
-    let other = simulate(&torque_driven, &SimOptions::default()).unwrap();
-    assert_ne!(other.summary.max_jump_height, best.assessment.height);
+    use jumper::optimize::{ACTIVATED_FD_STEP, Method, OptimizeSettings, Optimizer};
+    for (method, evaluations) in [(Method::Cmaes, 8), (Method::Sqp, 30)] {
+        let config = OptimizeSettings {
+            method,
+            free_curves: vec!["knee".into()],
+            max_evaluations: evaluations,
+            population: 4,
+            starts: 1,
+            refine_fraction: 0.0,
+            ..Default::default()
+        };
+        let optimizer = Optimizer::with_config(&settings, config).unwrap();
+        if method == Method::Sqp {
+            assert!(!optimizer.config().guess);
+            assert_eq!(optimizer.config().fd_step, ACTIVATED_FD_STEP);
+        }
+        let result = optimizer.run(&std::sync::atomic::AtomicBool::new(false), |_| {});
+        assert!(result.evaluations > 1, "{method:?}");
+        let best = result.best;
+        assert!(best.settings.activation.is_some());
+        let again = simulate(&best.settings, &SimOptions::default()).unwrap();
+        assert_eq!(again.summary.max_jump_height, best.assessment.height);
+        let mut torque_driven = best.settings.clone();
+        torque_driven.activation = None;
+        let other = simulate(&torque_driven, &SimOptions::default()).unwrap();
+        assert_ne!(other.summary.max_jump_height, best.assessment.height);
+    }
 
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("activated.toml");
@@ -423,8 +498,11 @@ fn the_activation_table_is_checked_reported_and_refused_by_the_optimizer() {
 fn a_blow_up_with_activation_keeps_the_samples_before_it() {
     let mut settings = task1();
     settings.controls.knee = [1e9; 10];
+    // At every speed: with force-velocity the knee extensor would fade
+    // as the knee extends.
     let table = ActivationSettings {
         extension: Some([1e9; NQ]),
+        force_velocity: false,
         ..ActivationSettings::default()
     };
     // A step cap keeps the debug test short: the default 200000 steps end

@@ -356,8 +356,8 @@ fn the_model_window_changes_the_body_simulated() {
 
 /// The model window's activation switch adds the default `[activation]`
 /// table, the jump shown is the activated one, its time constants are
-/// edited in ms, off and on again keeps them, and undo steps back through
-/// it all.
+/// edited in ms, off and on again keeps them, undo steps back through it
+/// all, and the torque-velocity switch changes the jump.
 #[test]
 fn the_model_window_switches_activation_dynamics_on() {
     let mut h = harness(JumperApp::new());
@@ -387,6 +387,17 @@ fn the_model_window_switches_activation_dynamics_on() {
         click(&mut h, "Undo");
         assert_eq!(rise(&h), expected);
     }
+    // The generators' torque-velocity switch: a different jump, the file's.
+    click(&mut h, "Activation dynamics (seed Eq. 3)");
+    click(&mut h, "Torque-velocity");
+    assert_eq!(
+        h.state().settings.activation.map(|a| a.force_velocity),
+        Some(false)
+    );
+    let constant = h.state().run.as_ref().unwrap().summary.max_jump_height;
+    assert!((constant - lagged).abs() > 1e-4, "{constant} vs {lagged}");
+    let direct = jumper::simulate::simulate(&h.state().settings, &Default::default()).unwrap();
+    assert_eq!(constant, direct.summary.max_jump_height);
 }
 
 /// Opening the model window never edits: a file's values outside the
@@ -482,16 +493,18 @@ fn optimization_mode_runs_the_optimizer_live() {
     assert!(h.query_by_label("Initialize").is_some());
 }
 
-/// With activation dynamics on, the panel says its search is CMA-ES and
-/// runs it (the SQP would refuse), and the best it offers is an activated
-/// jump.
+/// With activation dynamics on, the panel says how it searches and runs
+/// it, and the best it offers is an activated jump.
 #[test]
-fn optimization_mode_searches_activated_jumps_with_cmaes() {
+fn optimization_mode_searches_activated_jumps() {
     let mut app = JumperApp::new();
     app.settings.activation = Some(Default::default());
     let mut h = harness(app);
     click(&mut h, "Optimization");
-    assert!(h.query_by_label_contains("the search is CMA-ES").is_some());
+    assert!(
+        h.query_by_label_contains("refines the current nodes")
+            .is_some()
+    );
     h.get_by_label("Budget (s)").set_value_accesskit(1.0);
     h.run();
     h.get_by_label("Start optimization").click();

@@ -163,8 +163,9 @@ impl JumperApp {
         if self.settings.activation.is_some() {
             ui.label(
                 RichText::new(
-                    "Activation dynamics are on: the search is CMA-ES, which only simulates \
-                     (the SQP takes only the torque-driven jumper).",
+                    "Activation dynamics are on: the SQP refines the current nodes with the \
+                     activation in every simulation (its guesses are the torque-driven \
+                     jumper's), unless [optimize] asks for CMA-ES.",
                 )
                 .weak(),
             );

@@ -85,7 +85,8 @@ impl JumperApp {
         self.activation_controls(ui, editable);
     }
 
-    /// The `[activation]` table: on or off, and its time constants.
+    /// The `[activation]` table: on or off, its time constants and
+    /// whether the generators follow the envelopes.
     fn activation_controls(&mut self, ui: &mut egui::Ui, editable: bool) {
         let mut on = self.settings.activation.is_some();
         if ui
@@ -137,6 +138,15 @@ impl JumperApp {
                 }
             }
         });
+        ui.add_enabled(
+            editable,
+            egui::Checkbox::new(&mut a.force_velocity, "Torque-velocity"),
+        )
+        .on_hover_text(
+            "Each generator's maximum follows its joint's torque-velocity envelope \
+             ([optimize] envelope): less while it shortens, more when stretched. Off: \
+             the peak at every speed.",
+        );
     }
 }
 

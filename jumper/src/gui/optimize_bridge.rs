@@ -11,7 +11,7 @@ use std::thread;
 use std::time::{Duration, Instant};
 
 use super::app::OptimizationProgress;
-use crate::optimize::{Method, Optimizer};
+use crate::optimize::Optimizer;
 use crate::settings::Settings;
 
 /// Shortest time between two best jumps sent to the window: each is
@@ -25,23 +25,11 @@ pub struct Running {
     pub stop: Arc<AtomicBool>,
 }
 
-/// The method the panel runs for `settings`: their `[optimize]` table's,
-/// except that with activation dynamics it is CMA-ES (the SQP takes only
-/// the torque-driven jumper, and the panel has no method switch).
-pub fn method(settings: &Settings) -> Method {
-    if settings.activation.is_some() {
-        Method::Cmaes
-    } else {
-        settings.optimize.clone().unwrap_or_default().method
-    }
-}
-
 /// Starts the optimizer on `settings` (its `[optimize]` table, or the
-/// defaults; the method of [`method`]) with a wall-time budget in seconds.
+/// defaults) with a wall-time budget in seconds.
 pub fn start(settings: &Settings, budget_seconds: f64) -> Result<Running, String> {
     let mut config = settings.optimize.clone().unwrap_or_default();
     config.budget_seconds = budget_seconds;
-    config.method = method(settings);
     let optimizer = Optimizer::with_config(settings, config).map_err(|e| e.to_string())?;
     let (tx, rx) = mpsc::channel();
     let stop = Arc::new(AtomicBool::new(false));

@@ -557,6 +557,33 @@ impl Clock {
     }
 }
 
+/// Forward-difference step of the SQP under activation dynamics, in units of
+/// each joint's T0: at least this. The sixteen-state runs' adaptive steps
+/// make their differences noisier (the clamped excitations' kinks cost
+/// rejected steps): from task 7 with the default `[activation]`, 30 s, the
+/// SQP stopped on its trust region at -0.116 m with a 1e-6 step, and from
+/// a CMA-ES jump of 0.085 m it reached 0.085, 0.137 and 0.240 m with steps
+/// of 1e-6, 1e-5 and 1e-4 (NOTES.md, session 16).
+pub const ACTIVATED_FD_STEP: f64 = 1e-4;
+
+/// `config` for settings with activation dynamics. The SQP's guesses,
+/// shooting pieces and replayed differences are the torque-driven jumper's
+/// eight states, so under activation it refines the file's own nodes
+/// (`guess = false`: single shooting, with the activation in every
+/// simulation) with a step of at least [`ACTIVATED_FD_STEP`]. CMA-ES only
+/// simulates, and takes the configuration as it is.
+fn activated_config(config: OptimizeSettings) -> OptimizeSettings {
+    match config.method {
+        Method::Sqp => OptimizeSettings {
+            guess: false,
+            replay_steps: false,
+            fd_step: config.fd_step.max(ACTIVATED_FD_STEP),
+            ..config
+        },
+        Method::Cmaes => config,
+    }
+}
+
 impl Optimizer {
     /// The optimizer of `settings` with its `[optimize]` table (or the defaults).
     pub fn new(settings: &Settings) -> Result<Self, OptimizeError> {
@@ -574,17 +601,11 @@ impl Optimizer {
             .validate()
             .map_err(|e| OptimizeError::InvalidSettings(e.to_string()))?;
         config.validate().map_err(OptimizeError::InvalidConfig)?;
-        if settings.activation.is_some() && config.method == Method::Sqp && !config.free_duration {
-            // Its guesses, shooting pieces and replayed differences are the
-            // torque-driven jumper's eight states; CMA-ES only simulates.
-            return Err(OptimizeError::InvalidSettings(
-                "the SQP method does not take activation dynamics yet (its guesses and \
-                 shooting pieces are the torque-driven jumper's): set method = \"cmaes\" in \
-                 [optimize] for a search with the activation in the loop, or remove the \
-                 [activation] table"
-                    .into(),
-            ));
-        }
+        let config = if settings.activation.is_some() {
+            activated_config(config)
+        } else {
+            config
+        };
         Ok(Optimizer {
             problem: Problem::new(settings, &config),
         })

@@ -48,6 +48,12 @@ impl Problem {
     /// `config` (validated by the caller).
     pub fn new(base: &Settings, config: &OptimizeSettings) -> Self {
         let env = &config.envelope;
+        // Under activation dynamics a node reaches as far as its generator's
+        // maximum at rest: beyond it the excitation saturates, and the
+        // height stops depending on the node.
+        let activated = base
+            .activation
+            .map(|a| a.peaks(&super::envelope::of_settings(base).0).isometric());
         let mut variables = Vec::new();
         let mut scale = Vec::new();
         let mut lower = Vec::new();
@@ -57,7 +63,10 @@ impl Problem {
                 continue;
             }
             let t0 = env.joints()[curve].extension_t0;
-            let (ext, flex) = env.peak(curve);
+            let (ext, flex) = match activated {
+                Some((ext, flex)) => (ext[curve], flex[curve]),
+                None => env.peak(curve),
+            };
             for node in 0..NODES {
                 if let Some(nodes) = &config.free_nodes
                     && !nodes.contains(&node)
