@@ -13,7 +13,7 @@
 //! first line counts the nodes above); the time constants are
 //! illustrative, not fitted to a muscle.
 
-use jumper::activation::{ActivationDynamics, simulate_activated};
+use jumper::activation::{ActivationDynamics, PeakTorques, simulate_activated};
 use jumper::optimize::envelope;
 use jumper::settings::{NODES, Settings};
 use jumper::simulate::{Jumper, SimOptions, simulate_jumper};
@@ -49,12 +49,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!(
         "{path}: {clipped} of {total} nodes above their generator's maximum at rest (clipped)"
     );
-    println!("| tau_rise (ms) | tau_fall (ms) | jump height at tf (m) | right-hand sides |");
-    println!("|---|---|---|---|");
+    // The same peaks at every speed: the curves then act as torques once
+    // the activations have settled.
+    let constant = PeakTorques {
+        force_velocity: None,
+        ..peaks
+    };
+    println!(
+        "| tau_rise (ms) | tau_fall (ms) | jump height at tf (m), torque-velocity | right-hand sides | jump height at tf (m), constant peaks | right-hand sides |"
+    );
+    println!("|---|---|---|---|---|---|");
     let s = &torque_driven.summary;
     let height = jumper.jump_height(s.final_height, s.final_vertical_velocity);
     let evals = torque_driven.stats.rhs_evals;
-    println!("| 0 (the lab's torques) | 0 | {height:.4} | {evals} |");
+    println!("| 0 (the lab's torques) | 0 | | | {height:.4} | {evals} |");
     for (rise, fall) in [
         (0.1e-3, 0.1e-3),
         (5e-3, 20e-3),
@@ -65,13 +73,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             tau_rise: rise,
             tau_fall: fall,
         };
-        let run = simulate_activated(&jumper, dynamics, peaks, &options)?;
+        let shaped = simulate_activated(&jumper, dynamics, peaks, &options)?;
+        let flat = simulate_activated(&jumper, dynamics, constant, &options)?;
         println!(
-            "| {} | {} | {:.4} | {} |",
+            "| {} | {} | {:.4} | {} | {:.4} | {} |",
             rise * 1e3,
             fall * 1e3,
-            run.jump_height,
-            run.rhs_evals
+            shaped.jump_height,
+            shaped.rhs_evals,
+            flat.jump_height,
+            flat.rhs_evals
         );
     }
     Ok(())

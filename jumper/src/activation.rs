@@ -459,11 +459,11 @@ pub fn milliseconds(seconds: f64) -> String {
 /// with the activations' torques as each sample's actuator torques. The
 /// integrator of `options`; Radau with the lab's Jacobian reuse and
 /// second-order structure (`q' = u` for the first states; against RADAU5's
-/// defaults, task 7 activated takes 2392 instead of 2871 right-hand sides
-/// and 33 instead of 69 Jacobians). The tolerances of `options` on every
-/// state (the toe's tighter one with the ground torque). No step record or
-/// replay (the SQP's; it does not take activation). A failure keeps the
-/// samples before it.
+/// defaults, task 7 activated takes 3850 instead of 4206 right-hand sides,
+/// and with constant peaks 2392 instead of 2871). The tolerances of
+/// `options` on every state (the toe's tighter one with the ground torque).
+/// No step record or replay (the SQP's replayed differences are
+/// eight-state). A failure keeps the samples before it.
 pub fn simulate_with_activation(
     jumper: &Jumper,
     activation: &Activation,
@@ -473,7 +473,8 @@ pub fn simulate_with_activation(
     let duration = jumper.duration();
     validate_inputs(dynamics, peaks, options, duration)?;
     if options.record_steps || options.replay.is_some() {
-        // The SQP's internal differentiation; it refuses activation.
+        // The SQP's internal differentiation, which is eight-state (under
+        // activation the optimizer uses plain differences).
         return Err(SimError::new(
             SimErrorKind::InvalidOptions(
                 "step record and replay are for the torque-driven jumper, not with \

@@ -398,7 +398,7 @@ fn a_static_file_with_an_activation_table_stays_still() {
 /// both optimizer methods search with the activation in the loop; the
 /// command line reports the table.
 #[test]
-fn the_activation_table_is_checked_reported_and_refused_by_the_optimizer() {
+fn the_activation_table_is_checked_reported_and_searched_by_the_optimizer() {
     let base = task1().to_toml_string();
     let error = |table: &str| {
         let text = format!("{base}\n[activation]\n{table}\n");

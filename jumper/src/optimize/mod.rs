@@ -167,10 +167,12 @@ pub struct OptimizeSettings {
     /// duration changes the number of samples, so it always uses `cmaes`.
     pub method: Method,
     /// Forward-difference step of the SQP's derivatives, in units of each
-    /// joint's T0 (default 1e-6: 0.5 mN m at 500 N m).
+    /// joint's T0 (default 1e-6: 0.5 mN m at 500 N m; with activation
+    /// dynamics at least [`ACTIVATED_FD_STEP`]).
     pub fd_step: f64,
     /// Whether the SQP starts from constructive guesses (default true);
-    /// false: one start, from the input's nodes (a local refinement).
+    /// false: one start, from the input's nodes (a local refinement; always
+    /// so with activation dynamics, whose states the guesses lack).
     pub guess: bool,
     /// Pieces of the multiple-shooting stage of the SQP method (default 10:
     /// 50 ms each over 0.5 s; 0: off, the guess is fitted by single
@@ -560,10 +562,12 @@ impl Clock {
 /// Forward-difference step of the SQP under activation dynamics, in units of
 /// each joint's T0: at least this. The sixteen-state runs' adaptive steps
 /// make their differences noisier (the clamped excitations' kinks cost
-/// rejected steps): from task 7 with the default `[activation]`, 30 s, the
-/// SQP stopped on its trust region at -0.116 m with a 1e-6 step, and from
-/// a CMA-ES jump of 0.085 m it reached 0.085, 0.137 and 0.240 m with steps
-/// of 1e-6, 1e-5 and 1e-4 (NOTES.md, session 16).
+/// rejected steps). From the files of tasks 7 and 3 with the default
+/// `[activation]` (30 s): a step of 1e-6 stopped on the trust region within
+/// a second, infeasible; 1e-5 reached 0.121 and 0.201 m; 1e-4 0.246 and
+/// 0.252 m; 3e-4 0.255 and 0.219 m (and 0.218-0.254 m from tasks 1 and 5,
+/// against 0.231-0.246 m with 1e-4); 1e-3 0.229 m on task 7 (NOTES.md,
+/// session 16).
 pub const ACTIVATED_FD_STEP: f64 = 1e-4;
 
 /// `config` for settings with activation dynamics. The SQP's guesses,
