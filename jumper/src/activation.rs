@@ -14,9 +14,11 @@
 //! falling hyperbolically to 0 at `w_max` when the joint moves the
 //! generator's way, rising to 1 when it is forced the other way), as in the
 //! torque generators of King & Yeadon's jumping models (maximum voluntary
-//! torque as a function of angular velocity, times activation). With it,
-//! every activated jump stays inside the envelope by construction, as a
-//! muscle does. With `force_velocity = false` in `[activation]`, `s = 1`.
+//! torque as a function of angular velocity, times activation). With it and
+//! peaks of at most `E T0` (the default peaks are exactly that), every
+//! activated jump stays inside the envelope by construction, as a muscle
+//! does; a larger peak scales the envelope's shape up (a peak `P` gives
+//! `P / E` at rest). With `force_velocity = false` in `[activation]`, `s = 1`.
 //!
 //! The excitations come from the settings file's torque curves, as the
 //! fraction of each generator's isometric maximum `P s(0)` the curve asks for
@@ -53,7 +55,7 @@ use serde::{Deserialize, Serialize};
 use crate::eom::NQ;
 use crate::optimize::envelope::Envelopes;
 use crate::passive::InvalidConstant;
-use crate::simulate::{Joints, NY, Sample, State, split};
+use crate::simulate::{Joints, NY, NonFiniteTorque, Sample, State, split};
 use crate::simulate::{Jumper, SimError, SimErrorKind, SimOptions, SimResult};
 use crate::summary;
 
@@ -176,6 +178,8 @@ pub struct ActivatedJumper<'a> {
     peaks: PeakTorques,
     /// The generators' maxima at rest ([`PeakTorques::isometric`]).
     isometric: (Joints, Joints),
+    /// The first non-finite torque met, to explain a failed integration.
+    nonfinite: Option<NonFiniteTorque>,
 }
 
 impl<'a> ActivatedJumper<'a> {
@@ -185,6 +189,7 @@ impl<'a> ActivatedJumper<'a> {
             dynamics,
             peaks,
             isometric: peaks.isometric(),
+            nonfinite: None,
         }
     }
 
@@ -215,6 +220,11 @@ impl<'a> ActivatedJumper<'a> {
         self.peaks.torques(y)
     }
 
+    /// The first torque that was not finite in a right-hand side so far.
+    pub fn nonfinite(&self) -> Option<NonFiniteTorque> {
+        self.nonfinite
+    }
+
     /// The skeleton's part of a state (q, then u).
     pub fn skeleton(y: &ActivatedState) -> State {
         y.fixed_rows::<NY>(0).into_owned()
@@ -228,9 +238,14 @@ impl OdeProblem<Const<N_STATES>> for ActivatedJumper<'_> {
 
     fn rhs(&mut self, t: f64, y: &ActivatedState, dy: &mut ActivatedState) {
         let (q, u) = split(&Self::skeleton(y));
-        let udot = self.jumper.accelerations_under(&q, &u, &self.torques(y));
+        let torques = self.torques(y);
+        let udot = self.jumper.accelerations_under(&q, &u, &torques);
         dy.fixed_rows_mut::<NQ>(0).copy_from(&u);
         dy.fixed_rows_mut::<NQ>(NQ).copy_from(&udot);
+        if self.nonfinite.is_none() && !udot.iter().all(|x| x.is_finite()) {
+            let passive = self.jumper.passive_torques(&q, &u);
+            self.nonfinite = crate::simulate::first_nonfinite(t, &torques, &passive);
+        }
         let (x_ext, x_flex) = self.excitations(t);
         for j in 0..NQ {
             dy[NY + j] = self.dynamics.rate(x_ext[j], y[NY + j]);
@@ -316,6 +331,11 @@ fn validate_inputs(
 ) -> Result<(), SimError> {
     let invalid = |m: String| SimError::new(SimErrorKind::InvalidOptions(m), 0.0);
     crate::simulate::check_options(options, duration)?;
+    if let Some(e) = &peaks.force_velocity {
+        // Its peaks divide the generators' maxima.
+        e.validate()
+            .map_err(|e| invalid(format!("the generators' torque-velocity envelope: {e}")))?;
+    }
     if !(dynamics.tau_rise > 0.0 && dynamics.tau_fall > 0.0) {
         return Err(invalid(format!(
             "activation time constants must be positive (rise {} s, fall {} s)",
@@ -341,8 +361,8 @@ pub struct Activation {
 /// [activation]
 /// tau_rise = 0.020                          # s (default)
 /// tau_fall = 0.200                          # s (default)
-/// extension = [300.0, 400.0, 500.0, 500.0]  # N m, toe..hip (default: the envelopes' peaks)
-/// flexion = [300.0, 400.0, 500.0, 500.0]    # N m (default: the envelopes' peaks)
+/// extension = [300.0, 400.0, 500.0, 500.0]  # N m, toe..hip (default: the envelopes' peaks, E T0)
+/// flexion = [300.0, 400.0, 500.0, 500.0]    # N m (default: the envelopes' peaks; P / E at rest)
 /// force_velocity = true                     # the maxima follow the envelopes (default)
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -521,10 +541,7 @@ pub fn simulate_with_activation(
     match outcome {
         Ok(solution) => Ok(result(&solution)),
         Err(failure) => {
-            let kind = match failure.kind {
-                FailureKind::InvalidInput(m) => SimErrorKind::InvalidOptions(m.to_string()),
-                kind => SimErrorKind::Integration(kind),
-            };
+            let kind = crate::simulate::failure_kind(failure.kind, ode.nonfinite);
             let mut error = SimError::new(kind, failure.t);
             error.partial = Some(Box::new(result(&failure.partial)));
             Err(error)

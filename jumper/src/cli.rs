@@ -105,12 +105,39 @@ pub struct InitArgs {
     pub params: Vec<(String, f64)>,
     /// Add an `[activation]` table with its defaults (seed Eq. 3: 20 ms
     /// rise, 200 ms fall, peaks from the envelopes): the curves become
-    /// excitations. The static torques hold with it too.
+    /// excitations. The static torques hold with it too, unless one exceeds
+    /// its generator's maximum at rest (T0; a warning says so).
     #[arg(long)]
     pub activation: bool,
     /// Write the settings to this file (atomically) instead of standard output.
     #[arg(long, short = 'o', value_name = "FILE")]
     pub output: Option<PathBuf>,
+}
+
+/// With an `[activation]` table, the static torques a generator cannot give
+/// at rest (their excitation saturates, so the pose does not hold).
+fn saturated_static_torques(settings: &Settings) -> Vec<String> {
+    let Some(table) = &settings.activation else {
+        return Vec::new();
+    };
+    let (ext, flex) = table
+        .peaks(&crate::optimize::envelope::of_settings(settings).0)
+        .isometric();
+    let c = &settings.controls;
+    settings::CURVES
+        .iter()
+        .zip([c.toe[0], c.ankle[0], c.knee[0], c.hip[0]])
+        .enumerate()
+        .filter_map(|(j, (name, t))| {
+            let most = if t >= 0.0 { ext[j] } else { flex[j] };
+            (t.abs() > most).then(|| {
+                format!(
+                    "the static {name} torque {t:.1} N m exceeds its generator's maximum at rest \
+                     ({most:.1} N m): with activation dynamics the pose will not hold"
+                )
+            })
+        })
+        .collect()
 }
 
 /// Runs `jumper init`.
@@ -152,6 +179,9 @@ pub fn run_init(args: &InitArgs) -> ExitCode {
         Ok(s) => s,
         Err(e) => return fail(EXIT_USAGE, &e.to_string()),
     };
+    for w in saturated_static_torques(&settings) {
+        eprintln!("warning: {w}");
+    }
     match &args.output {
         Some(path) => match settings.save(path) {
             Ok(()) => {

@@ -438,20 +438,40 @@ impl<'a> JumperOde<'a> {
     }
 
     fn note_nonfinite(&mut self, t: f64, actuator: &Joints, passive: &Joints) {
-        if self.nonfinite.is_some() {
-            return;
+        if self.nonfinite.is_none() {
+            self.nonfinite = first_nonfinite(t, actuator, passive);
         }
-        let find = |v: &Joints| v.iter().position(|x| !x.is_finite());
-        let hit = find(actuator)
-            .map(|j| (j, TorqueSource::Actuator))
-            .or_else(|| find(passive).map(|j| (j, TorqueSource::Passive)));
-        if let Some((j, source)) = hit {
-            self.nonfinite = Some(NonFiniteTorque {
-                t,
-                joint: CURVES[j],
-                source,
-            });
+    }
+}
+
+/// The first joint whose actuator torque, or else passive torque, is not
+/// finite at `t`: what explains a failed integration.
+pub(crate) fn first_nonfinite(
+    t: f64,
+    actuator: &Joints,
+    passive: &Joints,
+) -> Option<NonFiniteTorque> {
+    let find = |v: &Joints| v.iter().position(|x| !x.is_finite());
+    let (j, source) = find(actuator)
+        .map(|j| (j, TorqueSource::Actuator))
+        .or_else(|| find(passive).map(|j| (j, TorqueSource::Passive)))?;
+    Some(NonFiniteTorque {
+        t,
+        joint: CURVES[j],
+        source,
+    })
+}
+
+/// What a failed solve's `kind` means for the user: a non-finite torque
+/// when one was seen (the step-size collapse it causes included), a bad
+/// option, or the integrator's own reason.
+pub(crate) fn failure_kind(kind: FailureKind, nonfinite: Option<NonFiniteTorque>) -> SimErrorKind {
+    match (kind, nonfinite) {
+        (FailureKind::NonFinite | FailureKind::StepSizeTooSmall { .. }, Some(n)) => {
+            SimErrorKind::NonFiniteTorque(n)
         }
+        (FailureKind::InvalidInput(m), _) => SimErrorKind::InvalidOptions(m.to_string()),
+        (kind, _) => SimErrorKind::Integration(kind),
     }
 }
 
@@ -895,15 +915,8 @@ pub fn simulate_jumper(jumper: &Jumper, options: &SimOptions) -> Result<SimResul
         Ok(solution) => Ok(result_of(jumper, options, &limits, &solution, steps)),
         Err(failure) => {
             let partial = result_of(jumper, options, &limits, &failure.partial, None);
-            let kind = match (failure.kind, ode.nonfinite) {
-                (FailureKind::NonFinite | FailureKind::StepSizeTooSmall { .. }, Some(n)) => {
-                    SimErrorKind::NonFiniteTorque(n)
-                }
-                (FailureKind::InvalidInput(m), _) => SimErrorKind::InvalidOptions(m.to_string()),
-                (kind, _) => SimErrorKind::Integration(kind),
-            };
             Err(SimError {
-                kind,
+                kind: failure_kind(failure.kind, ode.nonfinite),
                 t: failure.t,
                 partial: Some(Box::new(partial)),
             })

@@ -453,13 +453,43 @@ fn the_activation_table_is_checked_reported_and_searched_by_the_optimizer() {
             refine_fraction: 0.0,
             ..Default::default()
         };
-        let optimizer = Optimizer::with_config(&settings, config).unwrap();
+        let optimizer = Optimizer::with_config(&settings, config.clone()).unwrap();
         if method == Method::Sqp {
             assert!(!optimizer.config().guess);
             assert_eq!(optimizer.config().fd_step, ACTIVATED_FD_STEP);
+            // A larger step of the user's is kept.
+            let coarse = OptimizeSettings {
+                fd_step: 1e-3,
+                ..config
+            };
+            let o = Optimizer::with_config(&settings, coarse).unwrap();
+            assert_eq!(o.config().fd_step, 1e-3);
         }
         let result = optimizer.run(&std::sync::atomic::AtomicBool::new(false), |_| {});
         assert!(result.evaluations > 1, "{method:?}");
+        if method == Method::Sqp {
+            // The SQP's start ran and its best is no worse than the file by
+            // the optimizer's own ranking (violation first).
+            assert!(
+                result
+                    .phases
+                    .iter()
+                    .any(|p| p.phase == jumper::optimize::Phase::Start(0)),
+                "{:?}",
+                result.phases
+            );
+            let start = jumper::optimize::assess(&settings, optimizer.config());
+            let best = &result.best.assessment;
+            assert!(
+                best.violation < start.violation
+                    || (best.violation == start.violation && best.height >= start.height),
+                "best {} m (violation {}), file {} m ({})",
+                best.height,
+                best.violation,
+                start.height,
+                start.violation
+            );
+        }
         let best = result.best;
         assert!(best.settings.activation.is_some());
         let again = simulate(&best.settings, &SimOptions::default()).unwrap();
@@ -489,6 +519,20 @@ fn the_activation_table_is_checked_reported_and_searched_by_the_optimizer() {
     );
     let v: serde_json::Value = serde_json::from_str(&run(true)).unwrap();
     assert_eq!(v["activation"]["tau_fall"].as_f64(), Some(0.2));
+    // `optimize` says how it searched: what the SQP made of the table.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_jumper"))
+        .args(["optimize", "--json", "--evaluations", "3", "--settings"])
+        .arg(&path)
+        .arg("-o")
+        .arg(dir.path().join("best.toml"))
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let method = v["method"].as_str().unwrap();
+    assert!(
+        method.contains("single shooting from the file's nodes") && method.contains("1e-4"),
+        "{method}"
+    );
 }
 
 /// Torques that make the activated integration blow up (generators of
@@ -526,4 +570,33 @@ fn a_blow_up_with_activation_keeps_the_samples_before_it() {
             .iter()
             .all(|s| s.q.iter().all(|q| q.is_finite()))
     );
+}
+
+/// A non-finite torque is named with its joint and source, as in the
+/// torque-driven jumper: the right-hand side records the first one it
+/// meets (an infinite knee extensor activation here), which is what a
+/// failed activated simulation reports.
+#[test]
+fn a_non_finite_torque_is_named_with_activation_too() {
+    use integrators::OdeProblem;
+    use jumper::simulate::TorqueSource;
+    let jumper = Jumper::new(&task1()).unwrap();
+    let peaks = ActivationSettings::default().peaks(&Envelopes::DEFAULT);
+    let mut ode = ActivatedJumper::new(&jumper, SLOW, peaks);
+    let mut y = ode.initial_state();
+    let mut dy = y;
+    ode.rhs(0.0, &y, &mut dy);
+    assert_eq!(ode.nonfinite(), None);
+    y[NY + 2] = f64::INFINITY;
+    ode.rhs(0.1, &y, &mut dy);
+    let n = ode.nonfinite().expect("recorded");
+    assert_eq!(
+        (n.t, n.joint, n.source),
+        (0.1, "knee", TorqueSource::Actuator)
+    );
+    // The first one stays.
+    y[NY + 2] = 0.0;
+    y[NY + 1] = f64::NAN;
+    ode.rhs(0.2, &y, &mut dy);
+    assert_eq!(ode.nonfinite().map(|n| n.joint), Some("knee"));
 }

@@ -337,6 +337,30 @@ fn init_activation_writes_a_table_that_holds_still() {
         v["integrator"]["rhs_evals"].as_u64() > p["integrator"]["rhs_evals"].as_u64(),
         "the activated run integrated sixteen states"
     );
+    // A body too heavy for the generators at rest: a warning per joint
+    // that cannot hold, and indeed the jumper sinks.
+    let heavy = dir.join("heavy.toml");
+    let out = run_ok([
+        "init",
+        "--activation",
+        "--param",
+        "m_trunk=400",
+        "-o",
+        heavy.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("the static knee torque") && stderr.contains("will not hold"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("static ankle torque"), "{stderr}");
+    let v = json(&run_ok([
+        "simulate",
+        "--json",
+        "--settings",
+        heavy.to_str().unwrap(),
+    ]));
+    assert!(v["final_vertical_velocity"].as_f64().unwrap() < -0.1);
 }
 
 /// `jumper init --param` writes the overrides into `[model]` and holds the

@@ -164,8 +164,8 @@ impl JumperApp {
             ui.label(
                 RichText::new(
                     "Activation dynamics are on: the SQP refines the current nodes with the \
-                     activation in every simulation (its guesses are the torque-driven \
-                     jumper's), unless [optimize] asks for CMA-ES.",
+                     activation in every simulation (it has no guesses for activated \
+                     jumps), unless [optimize] asks for CMA-ES or a free duration.",
                 )
                 .weak(),
             );

@@ -69,6 +69,8 @@ pub struct OptimizeArgs {
 struct JsonReport<'a> {
     settings: String,
     output: String,
+    /// How the run searched ([`super::OptimizeSettings::describe_method`]).
+    method: String,
     /// The file's `[model]` overrides (empty: the model file's parameters).
     model: &'a std::collections::BTreeMap<String, f64>,
     /// The file's `[activation]` table, if any.
@@ -213,6 +215,7 @@ pub fn run_optimize(args: &OptimizeArgs) -> ExitCode {
         let report = JsonReport {
             settings: args.settings.display().to_string(),
             output: output.display().to_string(),
+            method: optimizer.config().describe_method(),
             model: &result.best.settings.model,
             activation: result.best.settings.activation.as_ref(),
             max_jump_height: best.height,
@@ -240,7 +243,8 @@ pub fn run_optimize(args: &OptimizeArgs) -> ExitCode {
             Err(e) => return fail(EXIT_USAGE, &format!("JSON: {e}")),
         }
     } else {
-        crate::cli::print_out(&text_report(&output, &result));
+        let method = optimizer.config().describe_method();
+        crate::cli::print_out(&text_report(&output, &method, &result));
     }
     if interrupted {
         // Saved and reported; now end as interrupted, so that a script
@@ -261,11 +265,12 @@ pub fn run_optimize(args: &OptimizeArgs) -> ExitCode {
     }
 }
 
-fn text_report(output: &Path, r: &OptimizeResult) -> String {
+fn text_report(output: &Path, method: &str, r: &OptimizeResult) -> String {
     let a = &r.best.assessment;
     let v = &a.violations;
     let mut t = String::new();
     t.push_str(&format!("wrote {}\n", output.display()));
+    t.push_str(&format!("method               {method}\n"));
     // The body optimized for, when it is not the model file's, and its
     // activation dynamics.
     for line in crate::cli::settings_lines(&r.best.settings) {

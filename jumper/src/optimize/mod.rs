@@ -54,8 +54,10 @@
 //! candidate is still judged by the real problem, ground torque on.
 //!
 //! The search space is scaled: a node is `T / T0_ext` of its joint, bounded
-//! by the envelope's peaks (`[-E T0_flex, E T0_ext]`; a candidate outside is
-//! clamped and the clamped distance added to its objective).
+//! by the envelope's peaks (`[-E T0_flex, E T0_ext]`; under activation
+//! dynamics the generators' maxima at rest, beyond which the excitation
+//! saturates; a candidate outside is clamped and the clamped distance added
+//! to its objective).
 //!
 //! # Using it
 //! ```no_run
@@ -249,6 +251,31 @@ impl fmt::Display for InvalidOptimizeSetting {
 impl std::error::Error for InvalidOptimizeSetting {}
 
 impl OptimizeSettings {
+    /// One line for reports: the method and what it runs on (under
+    /// activation dynamics, what [`activated_config`] made of the table).
+    pub fn describe_method(&self) -> String {
+        match (self.method, self.free_duration, self.guess) {
+            (Method::Cmaes, _, _) | (_, true, _) => format!(
+                "cmaes: {} starts, then a refinement{}",
+                self.starts,
+                if self.free_duration {
+                    " (a free duration always runs CMA-ES)"
+                } else {
+                    ""
+                }
+            ),
+            (Method::Sqp, false, true) => format!(
+                "sqp: {} inverse-dynamics guesses, multiple shooting ({} pieces), single shooting; \
+                 difference step {:e} T0",
+                self.starts, self.shooting_pieces, self.fd_step
+            ),
+            (Method::Sqp, false, false) => format!(
+                "sqp: single shooting from the file's nodes; difference step {:e} T0",
+                self.fd_step
+            ),
+        }
+    }
+
     /// The task-9 variant: only the knee and hip curves free.
     pub fn knee_and_hip() -> Self {
         OptimizeSettings {
@@ -565,8 +592,8 @@ impl Clock {
 /// rejected steps). From the files of tasks 7 and 3 with the default
 /// `[activation]` (30 s): a step of 1e-6 stopped on the trust region within
 /// a second, infeasible; 1e-5 reached 0.121 and 0.201 m; 1e-4 0.246 and
-/// 0.252 m; 3e-4 0.255 and 0.219 m (and 0.218-0.254 m from tasks 1 and 5,
-/// against 0.231-0.246 m with 1e-4); 1e-3 0.229 m on task 7 (NOTES.md,
+/// 0.252 m; 3e-4 0.255 and 0.219 m (and 0.254 and 0.217 m from tasks 1 and
+/// 5, against 0.246 and 0.231 m with 1e-4); 1e-3 0.229 m on task 7 (NOTES.md,
 /// session 16).
 pub const ACTIVATED_FD_STEP: f64 = 1e-4;
 
