@@ -283,9 +283,14 @@ impl JumperApp {
                         a.describe()
                     ));
                     ui.label(format!(
-                        "rise {} ms, fall {} ms",
+                        "rise {} ms, fall {} ms{}",
                         crate::activation::milliseconds(a.tau_rise),
-                        crate::activation::milliseconds(a.tau_fall)
+                        crate::activation::milliseconds(a.tau_fall),
+                        if a.force_velocity {
+                            ", torque-velocity"
+                        } else {
+                            ""
+                        }
                     ));
                     ui.end_row();
                 }
