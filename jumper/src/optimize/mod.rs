@@ -252,7 +252,8 @@ impl std::error::Error for InvalidOptimizeSetting {}
 
 impl OptimizeSettings {
     /// One line for reports: the method and what it runs on (under
-    /// activation dynamics, what [`activated_config`] made of the table).
+    /// activation dynamics, what the optimizer made of the table: no
+    /// guesses, the difference step raised to [`ACTIVATED_FD_STEP`]).
     pub fn describe_method(&self) -> String {
         match (self.method, self.free_duration, self.guess) {
             (Method::Cmaes, _, _) | (_, true, _) => format!(
