@@ -89,6 +89,36 @@ impl ActivationDynamics {
     pub fn rate(&self, x: f64, a: f64) -> f64 {
         (x * x - x * a) / self.tau_rise + (x - a) / self.tau_fall
     }
+
+    /// The excitation in [0, 1] that gives activation `a` the rate `adot`:
+    /// Eq. 3 inverted, the larger root of its quadratic in `x`,
+    /// `x^2 / tau_rise + x (1 / tau_fall - a / tau_rise) - (a / tau_fall + a') = 0`.
+    /// Eq. 3 is not monotone in `x`: for `a > tau_rise / tau_fall` a small
+    /// excitation falls faster than none, so a fall a little faster than
+    /// `x = 0` gives has two roots; the larger is the one continuous with
+    /// the rising branch. A fall faster than any excitation gives the
+    /// fastest (the parabola's vertex, or 0), a rise faster than `x = 1`
+    /// allows gives 1.
+    pub fn excitation_for(&self, a: f64, adot: f64) -> f64 {
+        let b = 1.0 / self.tau_fall - a / self.tau_rise;
+        let c = a / self.tau_fall + adot;
+        let disc = b * b + 4.0 * c / self.tau_rise;
+        let x = if c > 0.0 && b > 0.0 {
+            // One positive root, written without the cancellation of
+            // -b + sqrt(..).
+            2.0 * c / (b + disc.sqrt())
+        } else if b < 0.0 && disc < 0.0 {
+            // Out of reach: the vertex gives the fastest fall.
+            -b * self.tau_rise / 2.0
+        } else if c > 0.0 || b < 0.0 {
+            (disc.sqrt() - b) * self.tau_rise / 2.0
+        } else {
+            // c <= 0 and b >= 0: the rate rises with x from x = 0, which
+            // already falls too slowly.
+            0.0
+        };
+        x.clamp(0.0, 1.0)
+    }
 }
 
 /// Peak torques of the two generators of each joint, N m (magnitudes), and
@@ -130,6 +160,44 @@ impl PeakTorques {
                 let (peak_ext, peak_flex) = e.peak(joint);
                 (ext * hi / peak_ext, flex * -lo / peak_flex)
             }
+        }
+    }
+
+    /// The curve value (N m, positive in extension) that asks the generators
+    /// of `joint` for the torque `torque` at joint speed `u`, `torque_rate`
+    /// being its time derivative and `du` the speed's: the activation the
+    /// torque needs (`T / (P s(w))`, the flexor's for a negative torque) and
+    /// its rate give the excitation by Eq. 3 inverted
+    /// ([`ActivationDynamics::excitation_for`]), and the curve value is that
+    /// fraction of the generator's maximum at rest. A torque beyond the
+    /// generator's maximum saturates.
+    pub fn curve_for(
+        &self,
+        dynamics: &ActivationDynamics,
+        joint: usize,
+        (torque, torque_rate): (f64, f64),
+        (u, du): (f64, f64),
+    ) -> f64 {
+        // Activation a = |T| / m(u) and a' = (|T|' m - |T| m') / m^2, with
+        // m' from a difference of m along the speed.
+        let activation = |most: f64, slope: f64, t: f64, dt: f64| {
+            if most <= 0.0 {
+                return (1.0, 0.0);
+            }
+            let a = t / most;
+            (a.min(1.0), (dt * most - t * slope) / (most * most))
+        };
+        const DU: f64 = 1e-6;
+        let (ext, flex) = self.maxima(joint, u);
+        let (ext_up, flex_up) = self.maxima(joint, u + DU);
+        let (ext_slope, flex_slope) = ((ext_up - ext) / DU * du, (flex_up - flex) / DU * du);
+        let (rest_ext, rest_flex) = self.maxima(joint, 0.0);
+        if torque >= 0.0 {
+            let (a, adot) = activation(ext, ext_slope, torque, torque_rate);
+            dynamics.excitation_for(a, adot) * rest_ext
+        } else {
+            let (a, adot) = activation(flex, flex_slope, -torque, -torque_rate);
+            -dynamics.excitation_for(a, adot) * rest_flex
         }
     }
 

@@ -211,6 +211,50 @@ fn the_state_is_the_skeleton_then_the_activations() {
     assert_eq!(of.flexion[0], 1.4 * e.toe.flexion_t0);
 }
 
+/// Eq. 3 inverted gives back the excitation that made a rate, over the
+/// whole square of excitations and activations where Eq. 3 rises with the
+/// excitation, and the same rate elsewhere (the forward form is
+/// `ActivationDynamics::rate`); rates no excitation in [0, 1] reaches give
+/// the nearest end.
+#[test]
+fn excitation_for_inverts_eq_3() {
+    for i in 0..=20 {
+        for k in 0..=20 {
+            let (x, a) = (f64::from(i) / 20.0, f64::from(k) / 20.0);
+            let adot = SLOW.rate(x, a);
+            let back = SLOW.excitation_for(a, adot);
+            // The excitation found makes the same rate; where Eq. 3 rises
+            // with x (its larger root) it is the excitation itself.
+            let same_rate = (SLOW.rate(back, a) - adot).abs() < 1e-9 * (1.0 + adot.abs());
+            assert!(same_rate, "x {x}, a {a}: {back}");
+            // (At the vertex the root is double and found to ~sqrt(eps) only.)
+            let rising = (2.0 * x - a) / SLOW.tau_rise + 1.0 / SLOW.tau_fall > 0.5;
+            assert!(!rising || (back - x).abs() < 1e-9, "x {x}, a {a}: {back}");
+        }
+    }
+    // Too fast a fall: the fastest there is, over a grid of excitations
+    // (with a = 0.5 a little excitation falls faster than none).
+    let fastest = SLOW.excitation_for(0.5, -1e3);
+    for i in 0..=100 {
+        let y = f64::from(i) / 100.0;
+        assert!(
+            SLOW.rate(fastest, 0.5) <= SLOW.rate(y, 0.5) + 1e-12,
+            "{fastest} vs {y}"
+        );
+    }
+    assert_eq!(SLOW.excitation_for(0.05, -1e3), 0.0);
+    assert_eq!(SLOW.excitation_for(0.5, 1e3), 1.0);
+    // A curve value for a settled, isometric torque is that torque (with
+    // force-velocity the maximum at rest is T0); a rising one asks for
+    // more, a torque on a fast-extending joint (less capacity) too.
+    let peaks = ActivationSettings::default().peaks(&Envelopes::DEFAULT);
+    let knee = |torque, rate, u| peaks.curve_for(&SLOW, 2, (torque, rate), (u, 0.0));
+    assert!((knee(200.0, 0.0, 0.0) - 200.0).abs() < 1e-9);
+    assert!((knee(-100.0, 0.0, 0.0) + 100.0).abs() < 1e-9);
+    assert!(knee(200.0, 1000.0, 0.0) > 200.0);
+    assert!(knee(200.0, 0.0, -10.0) > 200.0);
+}
+
 /// With force-velocity (the default table's), a generator's maximum is the
 /// Hill hyperbola of its joint, written out here from its parameters: T0
 /// at rest, `T0 (1 - w / w_max) / (1 + w / (k w_max))` while it shortens,
@@ -439,8 +483,9 @@ fn the_activation_table_is_checked_reported_and_searched_by_the_optimizer() {
 
     // Both methods search with the activation in the loop: each best is an
     // activated jump that `simulate` reproduces (a torque-driven
-    // simulation of the same nodes jumps differently). The SQP refines
-    // the file's nodes, with its larger difference step.
+    // simulation of the same nodes jumps differently). The SQP starts
+    // from guesses made excitations, without multiple shooting, with its
+    // larger difference step.
     let settings = activated(task1(), ActivationSettings::default());
     use jumper::optimize::{ACTIVATED_FD_STEP, Method, OptimizeSettings, Optimizer};
     for (method, evaluations) in [(Method::Cmaes, 8), (Method::Sqp, 30)] {
@@ -455,7 +500,7 @@ fn the_activation_table_is_checked_reported_and_searched_by_the_optimizer() {
         };
         let optimizer = Optimizer::with_config(&settings, config.clone()).unwrap();
         if method == Method::Sqp {
-            assert!(!optimizer.config().guess);
+            assert_eq!(optimizer.config().shooting_pieces, 0);
             assert_eq!(optimizer.config().fd_step, ACTIVATED_FD_STEP);
             // A larger step of the user's is kept.
             let coarse = OptimizeSettings {
@@ -530,7 +575,7 @@ fn the_activation_table_is_checked_reported_and_searched_by_the_optimizer() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let method = v["method"].as_str().unwrap();
     assert!(
-        method.contains("single shooting from the file's nodes") && method.contains("1e-4"),
+        method.contains("guesses, each fitted by tracking") && method.contains("1e-4"),
         "{method}"
     );
 }

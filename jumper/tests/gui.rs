@@ -502,7 +502,7 @@ fn optimization_mode_searches_activated_jumps() {
     let mut h = harness(app);
     click(&mut h, "Optimization");
     assert!(
-        h.query_by_label_contains("refines the current nodes")
+        h.query_by_label_contains("guesses become excitations")
             .is_some()
     );
     h.get_by_label("Budget (s)").set_value_accesskit(1.0);

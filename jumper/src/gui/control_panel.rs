@@ -163,9 +163,9 @@ impl JumperApp {
         if self.settings.activation.is_some() {
             ui.label(
                 RichText::new(
-                    "Activation dynamics are on: the SQP refines the current nodes with the \
-                     activation in every simulation (it has no guesses for activated \
-                     jumps), unless [optimize] asks for CMA-ES or a free duration.",
+                    "Activation dynamics are on: the SQP's guesses become excitations (Eq. 3 \
+                     inverted) and every simulation has the activation; no multiple shooting \
+                     (unless [optimize] asks for CMA-ES or a free duration).",
                 )
                 .weak(),
             );

@@ -341,22 +341,50 @@ fn probe_groups(
 }
 
 /// `settings` with every node set to the path's torque at its time (free
-/// and locked alike: the caller decides which to keep).
+/// and locked alike: the caller decides which to keep). With activation
+/// dynamics, to the curve value whose excitation makes the generators give
+/// that torque ([`crate::activation::PeakTorques::curve_for`]: Eq. 3
+/// inverted along the path, whose torques and speeds are smooth).
 pub fn path_settings(settings: &Settings, path: &Path) -> Option<Settings> {
     let model = settings.model();
     let tf = settings.controls.duration;
     let quintics = Quintics::new(&model, path, settings.pose.q0(), tf)?;
     let passive = settings.passive.model();
+    let activation = settings.activation.map(|a| {
+        let envelopes = super::envelope::of_settings(settings).0;
+        (a.dynamics(), a.peaks(&envelopes))
+    });
+    let torque_at = |t: f64| inverse_dynamics(&model, &passive, &quintics.state(t)).0;
     let mut s = settings.clone();
     for k in 0..NODES {
         let t = tf * k as f64 / (NODES - 1) as f64;
-        let (torque, _) = inverse_dynamics(&model, &passive, &quintics.state(t));
+        let torque = torque_at(t);
+        let values = match &activation {
+            None => torque,
+            Some((dynamics, peaks)) => {
+                // Rates by central differences inside [0, tf].
+                let (t0, t1) = ((t - RATE_STEP).max(0.0), (t + RATE_STEP).min(tf));
+                let rate = (torque_at(t1) - torque_at(t0)) / (t1 - t0);
+                let state = quintics.state(t);
+                Joints::from_fn(|j, _| {
+                    peaks.curve_for(
+                        dynamics,
+                        j,
+                        (torque[j], rate[j]),
+                        (state.u[j], state.udot[j]),
+                    )
+                })
+            }
+        };
         for (j, curve) in s.controls.curves_mut().into_iter().enumerate() {
-            curve[k] = torque[j];
+            curve[k] = values[j];
         }
     }
     Some(s)
 }
+
+/// Time step of the torque rates of [`path_settings`] under activation, s.
+const RATE_STEP: f64 = 1e-4;
 
 /// Tracking-fit residual spacing: every 5th output sample (5 ms).
 const TRACK_EVERY: usize = 5;

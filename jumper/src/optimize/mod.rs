@@ -173,12 +173,14 @@ pub struct OptimizeSettings {
     /// dynamics at least [`ACTIVATED_FD_STEP`]).
     pub fd_step: f64,
     /// Whether the SQP starts from constructive guesses (default true);
-    /// false: one start, from the input's nodes (a local refinement; always
-    /// so with activation dynamics, whose states the guesses lack).
+    /// false: one start, from the input's nodes (a local refinement). With
+    /// activation dynamics the guesses' torques become excitations by Eq. 3
+    /// inverted.
     pub guess: bool,
     /// Pieces of the multiple-shooting stage of the SQP method (default 10:
     /// 50 ms each over 0.5 s; 0: off, the guess is fitted by single
-    /// shooting instead). Not with a free pose or duration.
+    /// shooting instead). Not with a free pose or duration, nor with
+    /// activation dynamics (its pieces are eight-state).
     pub shooting_pieces: usize,
     /// Internal numerical differentiation (default false): the SQP's
     /// finite differences and trial points replay the Radau steps of a
@@ -253,7 +255,8 @@ impl std::error::Error for InvalidOptimizeSetting {}
 impl OptimizeSettings {
     /// One line for reports: the method and what it runs on (under
     /// activation dynamics, what the optimizer made of the table: no
-    /// guesses, the difference step raised to [`ACTIVATED_FD_STEP`]).
+    /// multiple shooting, the difference step raised to
+    /// [`ACTIVATED_FD_STEP`]).
     pub fn describe_method(&self) -> String {
         match (self.method, self.free_duration, self.guess) {
             (Method::Cmaes, _, _) | (_, true, _) => format!(
@@ -265,10 +268,15 @@ impl OptimizeSettings {
                     ""
                 }
             ),
-            (Method::Sqp, false, true) => format!(
+            (Method::Sqp, false, true) if self.shooting_pieces > 0 => format!(
                 "sqp: {} inverse-dynamics guesses, multiple shooting ({} pieces), single shooting; \
                  difference step {:e} T0",
                 self.starts, self.shooting_pieces, self.fd_step
+            ),
+            (Method::Sqp, false, true) => format!(
+                "sqp: {} inverse-dynamics guesses, each fitted by tracking, then single shooting; \
+                 difference step {:e} T0",
+                self.starts, self.fd_step
             ),
             (Method::Sqp, false, false) => format!(
                 "sqp: single shooting from the file's nodes; difference step {:e} T0",
@@ -598,16 +606,23 @@ impl Clock {
 /// session 16).
 pub const ACTIVATED_FD_STEP: f64 = 1e-4;
 
-/// `config` for settings with activation dynamics. The SQP's guesses,
-/// shooting pieces and replayed differences are the torque-driven jumper's
-/// eight states, so under activation it refines the file's own nodes
-/// (`guess = false`: single shooting, with the activation in every
-/// simulation) with a step of at least [`ACTIVATED_FD_STEP`]. CMA-ES only
-/// simulates, and takes the configuration as it is.
+/// `config` for settings with activation dynamics. The SQP's shooting
+/// pieces and replayed differences are the torque-driven jumper's eight
+/// states, so under activation it has no multiple-shooting stage: each
+/// guess (its path's torques turned into excitations by Eq. 3 inverted,
+/// [`guess::path_settings`]) is fitted by tracking and refined by single
+/// shooting, every simulation with the activation, with a difference step
+/// of at least [`ACTIVATED_FD_STEP`]; with `guess = false`, the file's own
+/// nodes are refined. From the default `[activation]`, 30 s, the guesses
+/// reached 0.2128, 0.2667, 0.2741 and 0.2729 m on the problems of tasks 1,
+/// 3, 5 and 7 (no passive torques, ground, ligament, both), against
+/// 0.2461, 0.2520, 0.2310 and 0.2462 m from the task files' nodes
+/// (NOTES.md, session 17). CMA-ES only simulates, and takes the
+/// configuration as it is.
 fn activated_config(config: OptimizeSettings) -> OptimizeSettings {
     match config.method {
         Method::Sqp => OptimizeSettings {
-            guess: false,
+            shooting_pieces: 0,
             replay_steps: false,
             fd_step: config.fd_step.max(ACTIVATED_FD_STEP),
             ..config
@@ -1802,14 +1817,24 @@ impl Optimizer {
 /// curves free and 30 s, the first start took 17-26 s and the second never
 /// won (its best 0.14-0.29 m against 0.29-0.30 m, NOTES.md tables G and
 /// H), so the run ends there. Restarting the SQP from the best point
-/// instead gained nothing (NOTES.md, session 7).
+/// instead gained nothing (NOTES.md, session 7). "As much" is up to
+/// [`ROOM_SLACK`]: a first start cut at its share of the budget overshoots
+/// it by an iteration, which must not cost the second start its turn.
 fn room_for_another(
     first: &PhaseReport,
     left_seconds: f64,
     left_evaluations: Option<usize>,
 ) -> bool {
-    left_seconds >= first.seconds && left_evaluations.is_none_or(|e| e >= first.evaluations)
+    let enough = |left: f64, used: f64| left >= (1.0 - ROOM_SLACK) * used;
+    enough(left_seconds, first.seconds)
+        && left_evaluations.is_none_or(|e| enough(e as f64, first.evaluations as f64))
 }
+
+/// How far short of the first start's time (or evaluations) the rest of the
+/// budget may fall and still start another, as a fraction: with two starts
+/// under activation (no side-by-side pair), the first, cut at 15 s of 30,
+/// ran 15.05 s and the run ended with 14.95 s unused (session 17).
+const ROOM_SLACK: f64 = 0.05;
 
 /// A point the SQP reached, to be assessed as a candidate for the best.
 struct Candidate {
@@ -1933,7 +1958,10 @@ mod tests {
         assert!(!room_for_another(&first, 10.0, None));
         assert!(room_for_another(&first, 20.0, None));
         assert!(room_for_another(&first, 25.0, Some(1000)));
-        assert!(!room_for_another(&first, 25.0, Some(999)));
-        assert!(!room_for_another(&first, 19.9, Some(5000)));
+        // Up to ROOM_SLACK (5 %) short of it still starts another ...
+        assert!(room_for_another(&first, 19.0, Some(950)));
+        // ... and no more.
+        assert!(!room_for_another(&first, 25.0, Some(949)));
+        assert!(!room_for_another(&first, 18.9, Some(5000)));
     }
 }
