@@ -129,9 +129,47 @@ pub struct PeakTorques {
     pub flexion: Joints,
     /// With `Some(e)`, each generator's maximum at joint speed `w` is its
     /// peak times `e`'s envelope there over the envelope's peak
-    /// ([`Envelopes::limits`] over [`Envelopes::peak`]); `None`: the peak at
+    /// ([`Envelopes::limits`], its zero-speed corner rounded by
+    /// [`generator_maximum`], over [`Envelopes::peak`]); `None`: the peak at
     /// every speed.
     pub force_velocity: Option<Envelopes>,
+}
+
+/// Width of the rounded corner of a generator's torque-velocity curve at
+/// zero speed, as a fraction of the generator's `omega_max`: 0.18 rad/s for
+/// the default hip extensor, 0.40 rad/s for the knee's.
+pub const ZERO_SPEED_ROUNDING: f64 = 0.02;
+
+/// A generator's largest torque magnitude (N m) at speed `w` in its own
+/// direction (positive: shortening), for isometric torque `t0`: the
+/// envelope's Hill hyperbola ([`Envelopes::torque`]) with its corner at zero
+/// speed rounded on the eccentric side. For `-delta < w < 0` (`delta =`
+/// [`ZERO_SPEED_ROUNDING`]` omega_max`), the concentric hyperbola, continued
+/// past zero, blends into the eccentric branch by a quintic smoothstep, so
+/// the curve is twice differentiable at zero and at `-delta`, and it never
+/// exceeds the envelope (the eccentric branch starts 4.3 times steeper, so
+/// it lies above the continued hyperbola there; a `min` keeps it so for any
+/// envelope). Why: the joints start at rest and a speed that changes sign
+/// crosses the corner, where a kink costs the integrator rejected steps
+/// (task 7 activated: 302 accepted / 87 rejected steps and 3850 right-hand
+/// sides with the corner, 236 / 41 and 2485 rounded; session 17).
+/// Smooth torque-velocity curves are the practice of OpenSim's and RBDL's
+/// muscle models (Millard et al. 2013; `optimize/SOURCES.md`).
+pub fn generator_maximum(e: &Envelopes, t0: f64, omega_max: f64, w: f64) -> f64 {
+    let envelope = e.torque(t0, omega_max, w);
+    let delta = ZERO_SPEED_ROUNDING * omega_max;
+    if !(w < 0.0 && w > -delta) {
+        return envelope;
+    }
+    let x = w / omega_max;
+    let continued = t0 * (1.0 - x) / (1.0 + x / e.curvature);
+    if !(continued.is_finite() && continued >= t0) {
+        // Past the continued hyperbola's pole (a tiny curvature).
+        return envelope;
+    }
+    let s = -w / delta;
+    let step = s * s * s * (10.0 + s * (-15.0 + 6.0 * s));
+    (continued + step * (envelope - continued)).min(envelope)
 }
 
 impl PeakTorques {
@@ -149,16 +187,21 @@ impl PeakTorques {
     }
 
     /// The largest torques of `joint`'s extensor and flexor (magnitudes, N m)
-    /// at joint speed `u` (rad/s, positive in flexion): `P s(w)`.
+    /// at joint speed `u` (rad/s, positive in flexion): `P s(w)`, the shape
+    /// `s` being the envelope's with its zero-speed corner rounded
+    /// ([`generator_maximum`]).
     #[inline]
     pub fn maxima(&self, joint: usize, u: f64) -> (f64, f64) {
         let (ext, flex) = (self.extension[joint], self.flexion[joint]);
         match &self.force_velocity {
             None => (ext, flex),
             Some(e) => {
-                let (lo, hi) = e.limits(joint, u);
+                // As `Envelopes::limits`, extending at `w` being `u = -w`.
+                let shape = e.joints()[joint.min(3)];
+                let hi = generator_maximum(e, shape.extension_t0, shape.extension_omega_max, -u);
+                let lo = generator_maximum(e, shape.flexion_t0, shape.flexion_omega_max, u);
                 let (peak_ext, peak_flex) = e.peak(joint);
-                (ext * hi / peak_ext, flex * -lo / peak_flex)
+                (ext * hi / peak_ext, flex * lo / peak_flex)
             }
         }
     }
@@ -169,8 +212,10 @@ impl PeakTorques {
     /// torque needs (`T / (P s(w))`, the flexor's for a negative torque) and
     /// its rate give the excitation by Eq. 3 inverted
     /// ([`ActivationDynamics::excitation_for`]), and the curve value is that
-    /// fraction of the generator's maximum at rest. A torque beyond the
-    /// generator's maximum saturates.
+    /// fraction of the generator's maximum at rest. An open-loop estimate:
+    /// it takes the generator's activation to be what the torque needs and
+    /// the other generator to be off. A torque at or beyond the generator's
+    /// maximum saturates (full excitation).
     pub fn curve_for(
         &self,
         dynamics: &ActivationDynamics,
@@ -180,12 +225,16 @@ impl PeakTorques {
     ) -> f64 {
         // Activation a = |T| / m(u) and a' = (|T|' m - |T| m') / m^2, with
         // m' from a difference of m along the speed.
-        let activation = |most: f64, slope: f64, t: f64, dt: f64| {
-            if most <= 0.0 {
-                return (1.0, 0.0);
+        let excitation = |most: f64, slope: f64, t: f64, dt: f64| {
+            if t <= 0.0 {
+                0.0
+            } else if t >= most || most.is_nan() {
+                // Out of reach (or no capacity at all, `most <= 0`).
+                1.0
+            } else {
+                let adot = (dt * most - t * slope) / (most * most);
+                dynamics.excitation_for(t / most, adot)
             }
-            let a = t / most;
-            (a.min(1.0), (dt * most - t * slope) / (most * most))
         };
         const DU: f64 = 1e-6;
         let (ext, flex) = self.maxima(joint, u);
@@ -193,11 +242,9 @@ impl PeakTorques {
         let (ext_slope, flex_slope) = ((ext_up - ext) / DU * du, (flex_up - flex) / DU * du);
         let (rest_ext, rest_flex) = self.maxima(joint, 0.0);
         if torque >= 0.0 {
-            let (a, adot) = activation(ext, ext_slope, torque, torque_rate);
-            dynamics.excitation_for(a, adot) * rest_ext
+            excitation(ext, ext_slope, torque, torque_rate) * rest_ext
         } else {
-            let (a, adot) = activation(flex, flex_slope, -torque, -torque_rate);
-            -dynamics.excitation_for(a, adot) * rest_flex
+            -excitation(flex, flex_slope, -torque, -torque_rate) * rest_flex
         }
     }
 

@@ -214,8 +214,8 @@ fn the_state_is_the_skeleton_then_the_activations() {
 /// Eq. 3 inverted gives back the excitation that made a rate, over the
 /// whole square of excitations and activations where Eq. 3 rises with the
 /// excitation, and the same rate elsewhere (the forward form is
-/// `ActivationDynamics::rate`); rates no excitation in [0, 1] reaches give
-/// the nearest end.
+/// `ActivationDynamics::rate`); a fall faster than any excitation gives the
+/// fastest, a rise faster than full excitation gives 1.
 #[test]
 fn excitation_for_inverts_eq_3() {
     for i in 0..=20 {
@@ -253,6 +253,95 @@ fn excitation_for_inverts_eq_3() {
     assert!((knee(-100.0, 0.0, 0.0) + 100.0).abs() < 1e-9);
     assert!(knee(200.0, 1000.0, 0.0) > 200.0);
     assert!(knee(200.0, 0.0, -10.0) > 200.0);
+    // Beyond the maximum (470 N m at rest), falling or not: saturated.
+    assert_eq!(knee(1000.0, -2000.0, 0.0), 470.0);
+    assert_eq!(knee(-1000.0, 2000.0, 0.0), -250.0);
+    assert_eq!(knee(0.0, -5.0, 0.0), 0.0);
+}
+
+/// Along a made-up activation `a(t)` on a moving joint, the torque
+/// `a m(u(t))` (either generator, the speed's sign either way) and its
+/// rate give back an excitation whose Eq. 3 rate is `a'(t)`: the chain rule
+/// of `curve_for` through the moving maximum, checked by an independent
+/// central difference of `maxima`.
+#[test]
+fn curve_for_follows_a_moving_maximum() {
+    let peaks = ActivationSettings::default().peaks(&Envelopes::DEFAULT);
+    let (rest_ext, rest_flex) = peaks.maxima(2, 0.0);
+    let a = |t: f64| 0.5 + 0.2 * (3.0 * t).sin();
+    let da = |t: f64| 0.6 * (3.0 * t).cos();
+    for (speed_sign, extensor) in [(1.0, true), (-1.0, true), (1.0, false), (-1.0, false)] {
+        let u = |t: f64| speed_sign * (1.0 + 8.0 * t);
+        let du = 8.0 * speed_sign;
+        let most = |w: f64| {
+            let (e, f) = peaks.maxima(2, w);
+            if extensor { e } else { f }
+        };
+        for i in 1..10 {
+            let t = 0.05 * f64::from(i);
+            let h = 1e-5;
+            let dmost = (most(u(t) + h) - most(u(t) - h)) / (2.0 * h) * du;
+            let magnitude = a(t) * most(u(t));
+            let rate = da(t) * most(u(t)) + a(t) * dmost;
+            let sign = if extensor { 1.0 } else { -1.0 };
+            let curve = peaks.curve_for(&SLOW, 2, (sign * magnitude, sign * rate), (u(t), du));
+            let x = curve.abs() / if extensor { rest_ext } else { rest_flex };
+            let back = SLOW.rate(x, a(t));
+            assert!(
+                (back - da(t)).abs() < 1e-3,
+                "speed {speed_sign}, extensor {extensor}, t {t}: a' {back} vs {}",
+                da(t)
+            );
+        }
+    }
+}
+
+/// The generator's torque-velocity curve is the envelope's hyperbola except
+/// on the eccentric side of zero speed, within `ZERO_SPEED_ROUNDING
+/// omega_max`, where it rounds the corner from below: never above the
+/// envelope, and its first and second derivatives continuous at both ends
+/// of the band (the envelope's slope jumps 4.3-fold at zero).
+#[test]
+fn the_generator_curve_rounds_the_zero_speed_corner_from_below() {
+    use jumper::activation::{ZERO_SPEED_ROUNDING, generator_maximum};
+    let e = Envelopes::DEFAULT;
+    let (t0, omega_max) = (e.knee.extension_t0, e.knee.extension_omega_max);
+    let f = |w: f64| generator_maximum(&e, t0, omega_max, w);
+    let delta = ZERO_SPEED_ROUNDING * omega_max;
+    for w in [-5.0, -1.01 * delta, 0.0, 0.1, 5.0, 19.0, 25.0] {
+        assert_eq!(f(w), e.torque(t0, omega_max, w), "w {w}");
+    }
+    for i in 1..100 {
+        let w = -delta * f64::from(i) / 100.0;
+        let (ours, envelope) = (f(w), e.torque(t0, omega_max, w));
+        assert!(ours <= envelope && ours > t0, "w {w}: {ours} vs {envelope}");
+    }
+    // One-sided first and second differences on either side of each end.
+    let h = 1e-4 * delta;
+    let slopes = |w: f64| ((f(w) - f(w - h)) / h, (f(w + h) - f(w)) / h);
+    let curvatures = |w: f64| {
+        let left = (f(w) - 2.0 * f(w - h) + f(w - 2.0 * h)) / (h * h);
+        let right = (f(w + 2.0 * h) - 2.0 * f(w + h) + f(w)) / (h * h);
+        (left, right)
+    };
+    let envelope_jump = {
+        let g = |w: f64| e.torque(t0, omega_max, w);
+        ((g(h) - g(0.0)) - (g(0.0) - g(-h))) / h
+    };
+    assert!(envelope_jump > 50.0, "{envelope_jump}");
+    for end in [0.0, -delta] {
+        let (l, r) = slopes(end);
+        assert!(
+            (l - r).abs() < 1e-3 * envelope_jump,
+            "slope at {end}: {l} vs {r}"
+        );
+        let (l, r) = curvatures(end);
+        let scale = l.abs().max(r.abs()).max(1.0);
+        assert!(
+            (l - r).abs() < 0.05 * scale,
+            "curvature at {end}: {l} vs {r}"
+        );
+    }
 }
 
 /// With force-velocity (the default table's), a generator's maximum is the

@@ -342,9 +342,11 @@ fn probe_groups(
 
 /// `settings` with every node set to the path's torque at its time (free
 /// and locked alike: the caller decides which to keep). With activation
-/// dynamics, to the curve value whose excitation makes the generators give
-/// that torque ([`crate::activation::PeakTorques::curve_for`]: Eq. 3
-/// inverted along the path, whose torques and speeds are smooth).
+/// dynamics, to the curve value whose excitation would make the generators
+/// give that torque ([`crate::activation::PeakTorques::curve_for`]: Eq. 3
+/// inverted along the path, whose torques and speeds are smooth; an
+/// open-loop estimate, taking the other generator to be off), which the
+/// tracking fit then corrects.
 pub fn path_settings(settings: &Settings, path: &Path) -> Option<Settings> {
     let model = settings.model();
     let tf = settings.controls.duration;
@@ -362,9 +364,16 @@ pub fn path_settings(settings: &Settings, path: &Path) -> Option<Settings> {
         let values = match &activation {
             None => torque,
             Some((dynamics, peaks)) => {
-                // Rates by central differences inside [0, tf].
+                // Rates by central differences inside [0, tf]; none at the
+                // first node, where the simulation starts each activation
+                // settled at its excitation (`ActivatedJumper::initial_state`;
+                // the path starts at rest, so the speed's rate is 0 there).
                 let (t0, t1) = ((t - RATE_STEP).max(0.0), (t + RATE_STEP).min(tf));
-                let rate = (torque_at(t1) - torque_at(t0)) / (t1 - t0);
+                let rate = if k == 0 {
+                    Joints::zeros()
+                } else {
+                    (torque_at(t1) - torque_at(t0)) / (t1 - t0)
+                };
                 let state = quintics.state(t);
                 Joints::from_fn(|j, _| {
                     peaks.curve_for(
