@@ -136,6 +136,9 @@ fn the_optimize_table_loads_saves_and_is_checked() {
     let bad = text.replace("friction_coefficient = 0.5", "friction_coefficient = -1.0");
     let e = Settings::from_toml_str(&bad, "opt.toml").unwrap_err();
     assert_eq!(e.key(), Some("optimize.friction_coefficient"), "{e}");
+    let coarse = text.replace("[optimize]", "[optimize]\nfd_step = 0.5");
+    let e = Settings::from_toml_str(&coarse, "opt.toml").unwrap_err();
+    assert_eq!(e.key(), Some("optimize.fd_step"), "{e}");
     let bad = text.replace("\"hip\"]", "\"hips\"]");
     let e = Settings::from_toml_str(&bad, "opt.toml").unwrap_err();
     assert_eq!(e.key(), Some("optimize.free_curves"), "{e}");

@@ -353,6 +353,9 @@ impl OptimizeSettings {
                 return bad(key, "must be a positive number");
             }
         }
+        if self.fd_step > MAX_FD_STEP {
+            return bad("fd_step", "must be at most 0.01 (a step in units of T0)");
+        }
         if self.duration_max < self.duration_min {
             return bad("duration_max", "must not be below duration_min");
         }
@@ -606,6 +609,11 @@ impl Clock {
 /// session 16).
 pub const ACTIVATED_FD_STEP: f64 = 1e-4;
 
+/// Largest finite-difference step a file may ask for, in units of T0: 1 %
+/// of the isometric torque (the largest step measured, 1e-3, already lost
+/// height; NOTES.md, session 16).
+const MAX_FD_STEP: f64 = 1e-2;
+
 /// `config` for settings with activation dynamics. The SQP's shooting
 /// pieces and replayed differences are the torque-driven jumper's eight
 /// states, so under activation it has no multiple-shooting stage: each
@@ -614,7 +622,7 @@ pub const ACTIVATED_FD_STEP: f64 = 1e-4;
 /// shooting, every simulation with the activation, with a difference step
 /// of at least [`ACTIVATED_FD_STEP`]; with `guess = false`, the file's own
 /// nodes are refined. From the default `[activation]`, 30 s, the guesses
-/// reached 0.2128, 0.2667, 0.2741 and 0.2729 m on the problems of tasks 1,
+/// reached 0.2784, 0.2766, 0.2653 and 0.2720 m on the problems of tasks 1,
 /// 3, 5 and 7 (no passive torques, ground, ligament, both), against
 /// 0.2461, 0.2520, 0.2310 and 0.2462 m from the task files' nodes
 /// (NOTES.md, session 17). CMA-ES only simulates, and takes the
@@ -1537,10 +1545,16 @@ impl Optimizer {
         // ones fit path k / 2 by single shooting (all curves free; the
         // previous method) or run the homotopy from it (locked curves);
         // the best of all wins.
+        // Under activation (no shooting) the starts take the paths in the
+        // shooting order too, the countermovement first: without passive
+        // torques, 60 s, paths 0 and 1 stopped at 0.2105 and 0.2128 m and
+        // path 2 reached 0.2795 m (NOTES.md, session 17).
         let shooting = cx.shooting.filter(|_| k.is_multiple_of(2));
+        let activated = p.base.activation.is_some();
         let path_index = match (shooting, shoots) {
             (Some(_), _) => guess::SHOOTING_PATHS[(k / 2) % guess::SHOOTING_PATHS.len()],
             (None, true) => k / 2,
+            (None, false) if activated => guess::SHOOTING_PATHS[k % guess::SHOOTING_PATHS.len()],
             (None, false) => k,
         };
         // The guess.
