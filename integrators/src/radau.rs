@@ -137,6 +137,10 @@ const FNEWT_MAX: f64 = 0.03;
 /// Margin for stretching the first step to the end of the span
 /// (radau5.f: IF ((X+H*1.0001-XEND)*POSNEG >= 0) take the step exactly to XEND).
 const LAST_STEP_MARGIN: f64 = 1.0001;
+/// A breakpoint closer than this to the current time or to the end of the
+/// span (relative to the span's largest |t|, at least 1) is no breakpoint:
+/// no step of a few ulps to it, and none left over to the end.
+const BREAKPOINT_GAP: f64 = 1e-9;
 /// The step is too small when H * this <= |t| * uround (radau5.f: 0.1D0*ABS(H) <= ABS(X)*UROUND).
 const MIN_STEP_FACTOR: f64 = 0.1;
 /// Relative tolerance of the check f_i(t0, y0) = y_(m1+i) of [`RadauConfig::m1`]
@@ -200,6 +204,13 @@ pub struct RadauConfig {
     /// recorded run itself repeats it to the bit. The steps must come from a
     /// run over the same span.
     pub replay: Option<Arc<[RecordedStep]>>,
+    /// Times where the right-hand side is not smooth in `t` (a control's
+    /// kink, a switch): no step crosses one, a step that would is shortened
+    /// to end on it, as CVODE's `tstop` and LSODE's `tcrit` (Hindmarsh
+    /// 1983). A step across a kink sees a large error estimate and is
+    /// rejected, often more than once; ending on it costs a short step.
+    /// Any order; those outside the span are ignored. Empty by default.
+    pub breakpoints: Arc<[f64]>,
 }
 
 /// One accepted step of a recorded run ([`RadauConfig::record`]): what
@@ -237,6 +248,7 @@ impl Default for RadauConfig {
             m1: 0,
             record: false,
             replay: None,
+            breakpoints: Arc::from([]),
         }
     }
 }
@@ -413,6 +425,21 @@ where
         if (t0 + h * LAST_STEP_MARGIN - t_end) * posneg >= 0.0 {
             h = t_end - t0;
             last = true;
+        }
+        if let Some(b) = config
+            .breakpoints
+            .iter()
+            .copied()
+            .filter(|b| {
+                let gap = BREAKPOINT_GAP * t0.abs().max(t_end.abs()).max(1.0);
+                (b - t0) * posneg > gap && (t_end - b) * posneg > gap
+            })
+            .min_by(|a, b| ((a - t0) * posneg).total_cmp(&((b - t0) * posneg)))
+            && (b - t0).abs() < h.abs()
+        {
+            // The first step ends on the first breakpoint it would cross.
+            h = b - t0;
+            last = false;
         }
 
         let mut s = Radau5 {
@@ -799,7 +826,7 @@ where
         self.t = if self.last {
             self.t_end
         } else {
-            self.t + self.h
+            self.snap_to_breakpoint(self.t + self.h)
         };
         for i in 0..self.y.len() {
             self.y[i] += self.z3[i];
@@ -938,12 +965,16 @@ where
         }
         self.reject = false;
         let reuse = self.theta <= self.config.jacobian_reuse_theta;
+        let clipped = self.clip_to_breakpoint(hnew);
+        let on_breakpoint = clipped != hnew;
+        hnew = clipped;
         if (self.t + hnew / self.config.keep_step_low - self.t_end) * self.posneg >= 0.0 {
             self.h = self.t_end - self.t;
             self.last = true;
         } else {
             let qt = hnew / self.h;
-            if reuse && qt >= self.config.keep_step_low && qt <= self.config.keep_step_high {
+            let keep = qt >= self.config.keep_step_low && qt <= self.config.keep_step_high;
+            if reuse && keep && !on_breakpoint {
                 self.entry = Entry::Solve;
                 return Ok(Attempt::Accepted);
             }
@@ -955,6 +986,34 @@ where
             Entry::Jacobian
         };
         Ok(Attempt::Accepted)
+    }
+
+    /// `h` shortened, if a step of `h` from `t` would cross a breakpoint
+    /// ([`RadauConfig::breakpoints`]), to end on the first one.
+    fn clip_to_breakpoint(&self, h: f64) -> f64 {
+        let gap = BREAKPOINT_GAP * self.t.abs().max(self.t_end.abs()).max(1.0);
+        let mut clipped = h;
+        for &b in self.config.breakpoints.iter() {
+            let ahead = (b - self.t) * self.posneg;
+            let before_end = (self.t_end - b) * self.posneg > gap;
+            if ahead > gap && before_end && ahead < clipped.abs() - gap {
+                clipped = b - self.t;
+            }
+        }
+        clipped
+    }
+
+    /// `t`, the end of a step from `self.t`, or the breakpoint ahead of
+    /// `self.t` it lies on up to rounding (a step clipped to end on `b`
+    /// gives `t + (b - t)`, which may miss `b` by an ulp).
+    fn snap_to_breakpoint(&self, t: f64) -> f64 {
+        let gap = BREAKPOINT_GAP * self.t.abs().max(self.t_end.abs()).max(1.0);
+        self.config
+            .breakpoints
+            .iter()
+            .copied()
+            .find(|b| (b - self.t) * self.posneg > gap && (b - t).abs() <= gap)
+            .unwrap_or(t)
     }
 
     /// Fixed-step mode: accept the converged collocation solution, fresh J next step.

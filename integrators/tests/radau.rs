@@ -236,3 +236,63 @@ fn dense_segment_matches_dense_into() {
         assert!((seg.coeffs[0] - s.y()).norm() == 0.0);
     }
 }
+
+/// y' = (y + 1) |sin(3 t)| with kinks (of f in t) at k pi / 3, and the
+/// solution y = (y0 + 1) exp(integral of |sin 3s|) - 1, written out.
+struct KinkedGrowth;
+
+impl OdeProblem<Const<1>> for KinkedGrowth {
+    fn dim(&self) -> Const<1> {
+        Const
+    }
+    fn rhs(&mut self, t: f64, y: &SVector<f64, 1>, dy: &mut SVector<f64, 1>) {
+        dy[0] = (y[0] + 1.0) * (3.0 * t).sin().abs();
+    }
+}
+
+/// The integral of |sin 3s| over [0, t]: 2/3 per half period pi/3.
+fn kinked_integral(t: f64) -> f64 {
+    let period = std::f64::consts::PI / 3.0;
+    let k = (t / period).floor();
+    let rest = t - k * period;
+    k * 2.0 / 3.0 + (1.0 - (3.0 * rest).cos()) / 3.0
+}
+
+/// Steps that end on the kinks (CVODE's tstop, LSODE's tcrit): every
+/// breakpoint inside the span is a step end, the end point is as accurate,
+/// and the steps that crossed the kinks and were rejected are gone.
+#[test]
+fn breakpoints_are_step_ends_and_save_the_rejected_steps_at_kinks() {
+    let t_end = 3.0;
+    let kinks: Vec<f64> = (1..=2)
+        .map(|k| f64::from(k) * std::f64::consts::PI / 3.0)
+        .collect();
+    let exact = kinked_integral(t_end).exp() - 1.0;
+    let options = Options::with_tol(1e-8, 1e-10);
+    let run = |breakpoints: &[f64]| {
+        let config = RadauConfig {
+            // One outside the span, ignored.
+            breakpoints: breakpoints.iter().copied().chain([7.0]).collect(),
+            ..RadauConfig::default()
+        };
+        let mut p = KinkedGrowth;
+        let y0 = SVector::<f64, 1>::zeros();
+        let mut s = Radau5::with_config(&mut p, 0.0, y0, t_end, &options, config).unwrap();
+        let mut ends = Vec::new();
+        while s.t() != t_end {
+            s.step(&mut p).unwrap();
+            ends.push(s.t());
+        }
+        let error = (s.y()[0] - exact).abs() / exact;
+        (ends, error, s.stats().rejected_steps, s.stats().rhs_evals)
+    };
+    let (plain_ends, plain_error, plain_rejected, plain_f) = run(&[]);
+    let (ends, error, rejected, f) = run(&kinks);
+    for k in &kinks {
+        assert!(ends.contains(k), "{k} not a step end: {ends:?}");
+        assert!(!plain_ends.contains(k));
+    }
+    assert!(plain_error < 1e-6 && error < 1e-6, "{plain_error} {error}");
+    println!("rejected {plain_rejected} -> {rejected}, f {plain_f} -> {f}");
+    assert!(rejected < plain_rejected, "{plain_rejected} -> {rejected}");
+}

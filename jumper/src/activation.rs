@@ -47,7 +47,8 @@
 //! actuator torques.
 
 use integrators::{
-    Atol, Direction, Event, FailureKind, Method, OdeProblem, Options, Output, solve_ivp,
+    Atol, Direction, Event, FailureKind, Method, OdeProblem, Options, Output, RadauConfig,
+    solve_ivp,
 };
 use nalgebra::{Const, SVector};
 use serde::{Deserialize, Serialize};
@@ -134,6 +135,10 @@ pub struct PeakTorques {
     /// every speed.
     pub force_velocity: Option<Envelopes>,
 }
+
+/// Breakpoints of [`ActivatedJumper::excitation_breakpoints`] closer than
+/// this (s) are one.
+const BREAKPOINT_SEPARATION: f64 = 1e-9;
 
 /// Width of the rounded corner of a generator's torque-velocity curve at
 /// zero speed, as a fraction of the generator's `omega_max`: 0.18 rad/s for
@@ -316,6 +321,27 @@ impl<'a> ActivatedJumper<'a> {
             wanted.zip_map(&self.isometric.0, fraction),
             (-wanted).zip_map(&self.isometric.1, fraction),
         )
+    }
+
+    /// The times where an excitation has a kink: a curve crosses 0 (one
+    /// generator's excitation leaves 0, the other's reaches it) or a
+    /// generator's maximum at rest (its excitation saturates at 1), in
+    /// order. Radau ends its steps there ([`RadauConfig::breakpoints`]):
+    /// a step across a kink is rejected, often more than once.
+    pub fn excitation_breakpoints(&self) -> Vec<f64> {
+        let controls = self.jumper.controls();
+        let mut times: Vec<f64> = (0..NQ)
+            .flat_map(|j| {
+                [0.0, self.isometric.0[j], -self.isometric.1[j]]
+                    .into_iter()
+                    .flat_map(move |level| controls.crossings(j, level))
+            })
+            .collect();
+        times.sort_by(f64::total_cmp);
+        // A curve that touches a level at a node (a node on its bound) gives
+        // crossings a few ulps apart; one of them is the kink.
+        times.dedup_by(|later, earlier| *later - *earlier < BREAKPOINT_SEPARATION);
+        times
     }
 
     /// The settings file's pose at rest, each activation at its excitation
@@ -621,6 +647,10 @@ pub fn simulate_with_activation(
     }
     let mut ode = ActivatedJumper::new(jumper, dynamics, peaks);
     let y0 = ode.initial_state();
+    let radau = RadauConfig {
+        breakpoints: ode.excitation_breakpoints().into(),
+        ..crate::simulate::radau_structure()
+    };
     let limits = summary::limit_checks(jumper.passive());
     // Event 0 is the take-off, then the joint limits, as the summary expects.
     let mut events = Vec::with_capacity(1 + limits.len());
@@ -633,15 +663,8 @@ pub fn simulate_with_activation(
     ));
     crate::simulate::push_limit_events(&mut events, &limits);
     let output = Output::Times(crate::simulate::output_times(duration, options.output_step));
-    let (outcome, _) = crate::simulate::integrate(
-        jumper,
-        &mut ode,
-        y0,
-        options,
-        crate::simulate::radau_structure(),
-        output,
-        &mut events,
-    )?;
+    let (outcome, _) =
+        crate::simulate::integrate(jumper, &mut ode, y0, options, radau, output, &mut events)?;
     let result = |solution: &integrators::Solution<Const<N_STATES>>| {
         let samples = solution
             .t

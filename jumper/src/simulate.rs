@@ -252,6 +252,12 @@ impl Jumper {
         self.duration
     }
 
+    /// The actuator torque curves (N m, positive in extension), actuator
+    /// `j` driving joint `j`.
+    pub fn controls(&self) -> &SplineBundle<NA> {
+        &self.controls
+    }
+
     /// Mass-centre height standing upright (q = 0), m (jumper-model.md: 1.0743 m).
     pub fn standing_height(&self) -> f64 {
         self.standing_height

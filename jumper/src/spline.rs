@@ -185,19 +185,10 @@ impl CubicSpline {
     /// # Panics
     /// If `i >= self.len()` (a programming error, not user input).
     pub fn knot(&self, i: usize) -> f64 {
-        match &self.knots {
-            Knots::Uniform {
-                t0, t_end, h, n, ..
-            } => {
-                assert!(i < *n, "knot index {i} out of range for {n} knots");
-                if i + 1 == *n {
-                    *t_end
-                } else {
-                    t0 + h * i as f64
-                }
-            }
-            Knots::General(t) => t[i],
+        if let Knots::Uniform { n, .. } = &self.knots {
+            assert!(i < *n, "knot index {i} out of range for {n} knots");
         }
+        self.knots.at(i)
     }
 
     /// Polynomial coefficients of every piece: piece `i` is
@@ -242,6 +233,22 @@ impl CubicSpline {
 }
 
 impl Knots {
+    /// The knot `t_i` (`i` below the number of knots).
+    fn at(&self, i: usize) -> f64 {
+        match self {
+            Knots::Uniform {
+                t0, t_end, h, n, ..
+            } => {
+                if i + 1 == *n {
+                    *t_end
+                } else {
+                    t0 + h * i as f64
+                }
+            }
+            Knots::General(t) => t[i],
+        }
+    }
+
     /// The index `i <= last` of the piece that covers `t` and the local
     /// abscissa `t - t_i`.
     #[inline]
@@ -297,6 +304,63 @@ impl<const N: usize> SplineBundle<N> {
         let (i, x) = self.knots.locate(t, self.pieces.len() - 1);
         self.pieces[i].map(|c| ((c[3] * x + c[2]) * x + c[1]) * x + c[0])
     }
+
+    /// The times, in order, where spline `j` crosses `level` (`s_j - level`
+    /// changes between negative and non-negative): each piece's cubic is
+    /// sampled on [`CROSSING_GRID`] subintervals and every sign change
+    /// bisected to the last bits. Two crossings within one subinterval (a
+    /// touch) are missed. `j` beyond the bundle gives none.
+    pub fn crossings(&self, j: usize, level: f64) -> Vec<f64> {
+        let mut times = Vec::new();
+        if j >= N {
+            return times;
+        }
+        for (i, piece) in self.pieces.iter().enumerate() {
+            let c = piece[j];
+            let g = |x: f64| ((c[3] * x + c[2]) * x + c[1]) * x + c[0] - level;
+            let (start, width) = (self.knots.at(i), self.knots.at(i + 1) - self.knots.at(i));
+            let mut x0 = 0.0;
+            for k in 1..=CROSSING_GRID {
+                let x1 = width * k as f64 / CROSSING_GRID as f64;
+                if (g(x0) < 0.0) != (g(x1) < 0.0) {
+                    let t = start + bisect(g, x0, x1);
+                    // A crossing at a knot is found by both of its pieces.
+                    let near = |last: &f64| t - last <= CROSSING_SAME * t.abs().max(1.0);
+                    if !times.last().is_some_and(near) {
+                        times.push(t);
+                    }
+                }
+                x0 = x1;
+            }
+        }
+        times
+    }
+}
+
+/// Crossings closer than this (relative to |t|, at least 1) are one.
+const CROSSING_SAME: f64 = 1e-12;
+
+/// Subintervals per piece of [`SplineBundle::crossings`]' search: 8 over a
+/// 55.6 ms piece of the lab's curves, 7 ms each.
+pub const CROSSING_GRID: usize = 8;
+
+/// The point in `[a, b]` where `g` changes between negative and
+/// non-negative (`g(a)` and `g(b)` on either side), by bisection until the
+/// interval stops shrinking.
+fn bisect(g: impl Fn(f64) -> f64, mut a: f64, mut b: f64) -> f64 {
+    let negative_at_a = g(a) < 0.0;
+    for _ in 0..200 {
+        let m = 0.5 * (a + b);
+        if m <= a || m >= b {
+            break;
+        }
+        if (g(m) < 0.0) == negative_at_a {
+            a = m;
+        } else {
+            b = m;
+        }
+    }
+    0.5 * (a + b)
 }
 
 fn check_finite(what: &'static str, xs: &[f64]) -> Result<(), SplineError> {
@@ -780,5 +844,48 @@ mod tests {
         assert!(SplineBundle::new(&mixed).is_none());
         let longer = CubicSpline::uniform(0.0, 0.6, &nodes).unwrap();
         assert!(SplineBundle::new(&[uniform[0].clone(), longer]).is_none());
+    }
+
+    /// The crossings of a level are where a brute-force scan of the values
+    /// (200 000 points, independent of the pieces) sees the sign change,
+    /// each within a scan step and at the level to round-off; a bundle index
+    /// beyond it has none.
+    #[test]
+    fn crossings_are_where_the_values_change_sign() {
+        let nodes = control_like_nodes();
+        let knots = [0.0, 0.1, 0.25, 0.3, 0.6];
+        let uniform = [CubicSpline::uniform(0.0, 0.5, &nodes).unwrap()];
+        let general = [CubicSpline::new(&knots, &nodes[..5]).unwrap()];
+        for splines in [&uniform, &general] {
+            let bundle = SplineBundle::new(splines).unwrap();
+            let (t0, t1) = (splines[0].t0(), splines[0].t_end());
+            let scale = nodes.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+            for level in [0.0, 0.3 * scale, -0.2 * scale] {
+                let found = bundle.crossings(0, level);
+                let n = 200_000;
+                let step = (t1 - t0) / n as f64;
+                let mut scanned = Vec::new();
+                let mut before = bundle.values(t0)[0] - level < 0.0;
+                for k in 1..=n {
+                    let t = t0 + step * k as f64;
+                    let now = bundle.values(t)[0] - level < 0.0;
+                    if now != before {
+                        scanned.push(t);
+                    }
+                    before = now;
+                }
+                assert_eq!(
+                    found.len(),
+                    scanned.len(),
+                    "level {level}: {found:?} vs {scanned:?}"
+                );
+                for (f, s) in found.iter().zip(&scanned) {
+                    assert!((f - s).abs() <= step * 1.01, "level {level}: {f} vs {s}");
+                    let v = bundle.values(*f)[0] - level;
+                    assert!(v.abs() < 1e-9 * scale, "level {level}: {v} at {f}");
+                }
+            }
+            assert!(bundle.crossings(1, 0.0).is_empty());
+        }
     }
 }
