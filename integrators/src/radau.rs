@@ -141,6 +141,17 @@ const LAST_STEP_MARGIN: f64 = 1.0001;
 /// span (relative to the span's largest |t|, at least 1) is no breakpoint:
 /// no step of a few ulps to it, and none left over to the end.
 const BREAKPOINT_GAP: f64 = 1e-9;
+
+/// The first of `breakpoints` strictly ahead of `t` toward `t_end` (by more
+/// than [`BREAKPOINT_GAP`]) and before it.
+fn next_breakpoint(breakpoints: &[f64], t: f64, t_end: f64, posneg: f64) -> Option<f64> {
+    let gap = BREAKPOINT_GAP * t.abs().max(t_end.abs()).max(1.0);
+    breakpoints
+        .iter()
+        .copied()
+        .filter(|&b| (b - t) * posneg > gap && (t_end - b) * posneg > gap)
+        .min_by(|a, b| ((a - t) * posneg).total_cmp(&((b - t) * posneg)))
+}
 /// The step is too small when H * this <= |t| * uround (radau5.f: 0.1D0*ABS(H) <= ABS(X)*UROUND).
 const MIN_STEP_FACTOR: f64 = 0.1;
 /// Relative tolerance of the check f_i(t0, y0) = y_(m1+i) of [`RadauConfig::m1`]
@@ -209,7 +220,8 @@ pub struct RadauConfig {
     /// to end on it, as CVODE's `tstop` and LSODE's `tcrit` (Hindmarsh
     /// 1983). A step across a kink sees a large error estimate and is
     /// rejected, often more than once; ending on it costs a short step.
-    /// Any order; those outside the span are ignored. Empty by default.
+    /// Any order; those outside the span, or within `1e-9` (relative) of its
+    /// end, are ignored, as are all in fixed-step mode. Empty by default.
     pub breakpoints: Arc<[f64]>,
 }
 
@@ -295,6 +307,8 @@ where
     first: bool,
     reject: bool,
     last: bool,
+    /// The breakpoint the current step was shortened to end on.
+    stop_at: Option<f64>,
     finished: bool,
     caljac: bool,
     entry: Entry,
@@ -426,20 +440,13 @@ where
             h = t_end - t0;
             last = true;
         }
-        if let Some(b) = config
-            .breakpoints
-            .iter()
-            .copied()
-            .filter(|b| {
-                let gap = BREAKPOINT_GAP * t0.abs().max(t_end.abs()).max(1.0);
-                (b - t0) * posneg > gap && (t_end - b) * posneg > gap
-            })
-            .min_by(|a, b| ((a - t0) * posneg).total_cmp(&((b - t0) * posneg)))
-            && (b - t0).abs() < h.abs()
+        let mut stop_at = None;
+        if config.fixed_step.is_none()
+            && let Some(b) = next_breakpoint(&config.breakpoints, t0, t_end, posneg)
+            && (b - t0).abs() <= h.abs()
         {
             // The first step ends on the first breakpoint it would cross.
-            h = b - t0;
-            last = false;
+            (h, last, stop_at) = (b - t0, false, Some(b));
         }
 
         let mut s = Radau5 {
@@ -458,6 +465,7 @@ where
             first: true,
             reject: false,
             last,
+            stop_at,
             finished: false,
             caljac: false,
             entry: Entry::Jacobian,
@@ -826,7 +834,12 @@ where
         self.t = if self.last {
             self.t_end
         } else {
-            self.snap_to_breakpoint(self.t + self.h)
+            // A step shortened to end on a breakpoint ends on it exactly
+            // (t + (b - t) may miss b by an ulp), unless h changed since.
+            match self.stop_at.take() {
+                Some(b) if self.h == b - self.t => b,
+                _ => self.t + self.h,
+            }
         };
         for i in 0..self.y.len() {
             self.y[i] += self.z3[i];
@@ -965,21 +978,29 @@ where
         }
         self.reject = false;
         let reuse = self.theta <= self.config.jacobian_reuse_theta;
-        let clipped = self.clip_to_breakpoint(hnew);
-        let on_breakpoint = clipped != hnew;
-        hnew = clipped;
+        // The step to take: to the end, the kept one (with its LU), or
+        // hnew; then shortened if it would cross a breakpoint.
+        let (mut h, mut last) = (hnew, false);
+        let mut keep = false;
         if (self.t + hnew / self.config.keep_step_low - self.t_end) * self.posneg >= 0.0 {
-            self.h = self.t_end - self.t;
-            self.last = true;
+            (h, last) = (self.t_end - self.t, true);
         } else {
             let qt = hnew / self.h;
-            let keep = qt >= self.config.keep_step_low && qt <= self.config.keep_step_high;
-            if reuse && keep && !on_breakpoint {
-                self.entry = Entry::Solve;
-                return Ok(Attempt::Accepted);
+            if reuse && qt >= self.config.keep_step_low && qt <= self.config.keep_step_high {
+                (h, keep) = (self.h, true);
             }
-            self.h = hnew;
         }
+        let (clipped, lands) = self.clip_to_breakpoint(h);
+        if clipped != h {
+            (h, last, keep) = (clipped, false, false);
+        }
+        self.stop_at = lands;
+        self.last = last;
+        if keep {
+            self.entry = Entry::Solve;
+            return Ok(Attempt::Accepted);
+        }
+        self.h = h;
         self.entry = if reuse {
             Entry::Factorize
         } else {
@@ -988,32 +1009,22 @@ where
         Ok(Attempt::Accepted)
     }
 
-    /// `h` shortened, if a step of `h` from `t` would cross a breakpoint
-    /// ([`RadauConfig::breakpoints`]), to end on the first one.
-    fn clip_to_breakpoint(&self, h: f64) -> f64 {
-        let gap = BREAKPOINT_GAP * self.t.abs().max(self.t_end.abs()).max(1.0);
-        let mut clipped = h;
-        for &b in self.config.breakpoints.iter() {
-            let ahead = (b - self.t) * self.posneg;
-            let before_end = (self.t_end - b) * self.posneg > gap;
-            if ahead > gap && before_end && ahead < clipped.abs() - gap {
-                clipped = b - self.t;
-            }
+    /// A step of `h` from `t` that crosses no breakpoint
+    /// ([`RadauConfig::breakpoints`]), and the breakpoint it ends on if it
+    /// was shortened to one. A breakpoint within two steps is approached
+    /// in two equal ones, so no step of a sliver is left before it (its
+    /// error estimate would mislead the predictive controller). None in
+    /// fixed-step mode.
+    fn clip_to_breakpoint(&self, h: f64) -> (f64, Option<f64>) {
+        if self.config.fixed_step.is_some() {
+            return (h, None);
         }
-        clipped
-    }
-
-    /// `t`, the end of a step from `self.t`, or the breakpoint ahead of
-    /// `self.t` it lies on up to rounding (a step clipped to end on `b`
-    /// gives `t + (b - t)`, which may miss `b` by an ulp).
-    fn snap_to_breakpoint(&self, t: f64) -> f64 {
-        let gap = BREAKPOINT_GAP * self.t.abs().max(self.t_end.abs()).max(1.0);
-        self.config
-            .breakpoints
-            .iter()
-            .copied()
-            .find(|b| (b - self.t) * self.posneg > gap && (b - t).abs() <= gap)
-            .unwrap_or(t)
+        let next = next_breakpoint(&self.config.breakpoints, self.t, self.t_end, self.posneg);
+        match next {
+            Some(b) if (b - self.t).abs() <= h.abs() => (b - self.t, Some(b)),
+            Some(b) if (b - self.t).abs() < 2.0 * h.abs() => (0.5 * (b - self.t), None),
+            _ => (h, None),
+        }
     }
 
     /// Fixed-step mode: accept the converged collocation solution, fresh J next step.

@@ -269,10 +269,11 @@ fn breakpoints_are_step_ends_and_save_the_rejected_steps_at_kinks() {
         .collect();
     let exact = kinked_integral(t_end).exp() - 1.0;
     let options = Options::with_tol(1e-8, 1e-10);
-    let run = |breakpoints: &[f64]| {
+    let run = |breakpoints: &[f64], keep_step_low: f64| {
         let config = RadauConfig {
             // One outside the span, ignored.
             breakpoints: breakpoints.iter().copied().chain([7.0]).collect(),
+            keep_step_low,
             ..RadauConfig::default()
         };
         let mut p = KinkedGrowth;
@@ -286,11 +287,17 @@ fn breakpoints_are_step_ends_and_save_the_rejected_steps_at_kinks() {
         let error = (s.y()[0] - exact).abs() / exact;
         (ends, error, s.stats().rejected_steps, s.stats().rhs_evals)
     };
-    let (plain_ends, plain_error, plain_rejected, plain_f) = run(&[]);
-    let (ends, error, rejected, f) = run(&kinks);
+    let (plain_ends, plain_error, plain_rejected, plain_f) = run(&[], 1.0);
+    let (ends, error, rejected, f) = run(&kinks, 1.0);
     for k in &kinks {
         assert!(ends.contains(k), "{k} not a step end: {ends:?}");
         assert!(!plain_ends.contains(k));
+    }
+    // Also when a kept step (its LU reused) may be longer than the
+    // proposed one (keep_step_low < 1).
+    let (kept_ends, ..) = run(&kinks, 0.5);
+    for k in &kinks {
+        assert!(kept_ends.contains(k), "{k} not a step end: {kept_ends:?}");
     }
     assert!(plain_error < 1e-6 && error < 1e-6, "{plain_error} {error}");
     println!("rejected {plain_rejected} -> {rejected}, f {plain_f} -> {f}");

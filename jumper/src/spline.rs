@@ -319,10 +319,19 @@ impl<const N: usize> SplineBundle<N> {
             let c = piece[j];
             let g = |x: f64| ((c[3] * x + c[2]) * x + c[1]) * x + c[0] - level;
             let (start, width) = (self.knots.at(i), self.knots.at(i + 1) - self.knots.at(i));
+            // At an inner knot, the next piece's value there (the node
+            // itself), so both pieces see the same sign: a node exactly at
+            // the level, where this cubic may give -1e-14, is no missed
+            // crossing.
+            let end = self.pieces.get(i + 1).map(|next| next[j][0] - level);
+            let sign_at = |k: usize, x: f64| match end {
+                Some(v) if k == CROSSING_GRID => v < 0.0,
+                _ => g(x) < 0.0,
+            };
             let mut x0 = 0.0;
             for k in 1..=CROSSING_GRID {
                 let x1 = width * k as f64 / CROSSING_GRID as f64;
-                if (g(x0) < 0.0) != (g(x1) < 0.0) {
+                if (g(x0) < 0.0) != sign_at(k, x1) {
                     let t = start + bisect(g, x0, x1);
                     // A crossing at a knot is found by both of its pieces.
                     let near = |last: &f64| t - last <= CROSSING_SAME * t.abs().max(1.0);
@@ -856,11 +865,18 @@ mod tests {
         let knots = [0.0, 0.1, 0.25, 0.3, 0.6];
         let uniform = [CubicSpline::uniform(0.0, 0.5, &nodes).unwrap()];
         let general = [CubicSpline::new(&knots, &nodes[..5]).unwrap()];
-        for splines in [&uniform, &general] {
+        // Nodes on a bound (as the optimizer leaves them): the curve rises
+        // through the bound at a node, where the two pieces' cubics differ
+        // in the last bits.
+        let bound = [
+            300.0, 400.0, 470.0, 470.0, 470.0, 470.0, 470.0, 470.0, 400.0, 300.0,
+        ];
+        let plateau = [CubicSpline::uniform(0.0, 0.5, &bound).unwrap()];
+        for splines in [&uniform, &general, &plateau] {
             let bundle = SplineBundle::new(splines).unwrap();
             let (t0, t1) = (splines[0].t0(), splines[0].t_end());
             let scale = nodes.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
-            for level in [0.0, 0.3 * scale, -0.2 * scale] {
+            for level in [0.0, 0.3 * scale, -0.2 * scale, 470.0] {
                 let found = bundle.crossings(0, level);
                 let n = 200_000;
                 let step = (t1 - t0) / n as f64;
@@ -869,7 +885,9 @@ mod tests {
                 for k in 1..=n {
                     let t = t0 + step * k as f64;
                     let now = bundle.values(t)[0] - level < 0.0;
-                    if now != before {
+                    // A touch (down and up within a scan step) is one.
+                    let touch = scanned.last().is_some_and(|&l| t - l <= 1.5 * step);
+                    if now != before && !touch {
                         scanned.push(t);
                     }
                     before = now;
@@ -887,5 +905,46 @@ mod tests {
             }
             assert!(bundle.crossings(1, 0.0).is_empty());
         }
+    }
+
+    /// A curve rising through a level exactly at a node crosses it there,
+    /// however the neighbouring pieces' cubics round at the knot (over 500
+    /// pseudo-random node sets; some round below the node).
+    #[test]
+    fn a_crossing_exactly_at_a_node_is_found() {
+        let mut state = 12345_u64;
+        let mut random = move || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut rounded_below = 0;
+        for _ in 0..2000 {
+            let at = 1 + (random() * 8.0) as usize;
+            let level = 100.0 + 500.0 * random();
+            let mut nodes = [0.0; 10];
+            for (k, v) in nodes.iter_mut().enumerate() {
+                // Rising steadily through the level, exactly at node `at`.
+                *v = if k == at {
+                    level
+                } else {
+                    level + 40.0 * (k as f64 - at as f64) + 10.0 * (random() - 0.5)
+                };
+            }
+            let spline = CubicSpline::uniform(0.0, 0.5, &nodes).unwrap();
+            let c = spline.pieces()[at - 1];
+            let w = spline.knot(at) - spline.knot(at - 1);
+            rounded_below += usize::from(((c[3] * w + c[2]) * w + c[1]) * w + c[0] < level);
+            let bundle = SplineBundle::new(&[spline.clone()]).unwrap();
+            let found = bundle.crossings(0, level);
+            let knot = spline.knot(at);
+            assert!(
+                found.iter().any(|t| (t - knot).abs() < 1e-9),
+                "{nodes:?}: {found:?}"
+            );
+        }
+        // The case this guards: the left piece's cubic below the node.
+        assert!(rounded_below > 0);
     }
 }
