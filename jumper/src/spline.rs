@@ -936,7 +936,7 @@ mod tests {
             let c = spline.pieces()[at - 1];
             let w = spline.knot(at) - spline.knot(at - 1);
             rounded_below += usize::from(((c[3] * w + c[2]) * w + c[1]) * w + c[0] < level);
-            let bundle = SplineBundle::new(&[spline.clone()]).unwrap();
+            let bundle = SplineBundle::new(std::array::from_ref(&spline)).unwrap();
             let found = bundle.crossings(0, level);
             let knot = spline.knot(at);
             assert!(
