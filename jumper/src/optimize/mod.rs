@@ -622,7 +622,7 @@ const MAX_FD_STEP: f64 = 1e-2;
 /// shooting, every simulation with the activation, with a difference step
 /// of at least [`ACTIVATED_FD_STEP`]; with `guess = false`, the file's own
 /// nodes are refined. From the default `[activation]`, 30 s, the guesses
-/// reached 0.2805, 0.2444, 0.2755 and 0.2760 m on the problems of tasks 1,
+/// reached 0.2807, 0.2738, 0.2742 and 0.2744 m on the problems of tasks 1,
 /// 3, 5 and 7 (no passive torques, ground, ligament, both), against
 /// 0.2461, 0.2520, 0.2310 and 0.2462 m from the task files' nodes
 /// (NOTES.md, session 17). CMA-ES only simulates, and takes the
