@@ -620,8 +620,11 @@ pub fn milliseconds(seconds: f64) -> String {
 /// with the activations' torques as each sample's actuator torques. The
 /// integrator of `options`; Radau with the lab's Jacobian reuse and
 /// second-order structure (`q' = u` for the first states; against RADAU5's
-/// defaults, task 7 activated takes 3850 instead of 4206 right-hand sides,
-/// and with constant peaks 2392 instead of 2871). The tolerances of
+/// defaults, task 7 activated took 3850 instead of 4206 right-hand sides,
+/// and with constant peaks 2392 instead of 2871, measured in session 16
+/// before the rounded corner and the breakpoints), and steps that end on
+/// the excitations' kinks ([`ActivatedJumper::excitation_breakpoints`]).
+/// The tolerances of
 /// `options` on every state (the toe's tighter one with the ground torque).
 /// No step record or replay (the SQP's replayed differences are
 /// eight-state). A failure keeps the samples before it.

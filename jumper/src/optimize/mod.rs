@@ -606,7 +606,9 @@ impl Clock {
 /// a second, infeasible; 1e-5 reached 0.121 and 0.201 m; 1e-4 0.246 and
 /// 0.252 m; 3e-4 0.255 and 0.219 m (and 0.254 and 0.217 m from tasks 1 and
 /// 5, against 0.246 and 0.231 m with 1e-4); 1e-3 0.229 m on task 7 (NOTES.md,
-/// session 16).
+/// session 16, before the generators' rounded corner and Radau's
+/// breakpoints cut the rejected steps; whether a smaller floor now works
+/// is untested).
 pub const ACTIVATED_FD_STEP: f64 = 1e-4;
 
 /// Largest finite-difference step a file may ask for, in units of T0: 1 %
