@@ -24,9 +24,15 @@
 //! fraction of each generator's isometric maximum `P s(0)` the curve asks for
 //! (`x_ext = clamp(T / (P_ext s_ext(0)), 0, 1)`, likewise the flexor for
 //! `-T`), so a curve value is the torque its joint gets at rest with full,
-//! settled activation: a statically initialized file holds still, and with
-//! instant activation (`tau -> 0`) and `s = 1` the jump is the torque-driven
-//! one. [`PeakTorques::of_envelopes`] takes the peaks from the optimizer's
+//! settled activation, and with instant activation (`tau -> 0`) and `s = 1`
+//! the jump is the torque-driven one. The jumper starts in static
+//! equilibrium, as Pandy et al. (1990) start their squat: each activation
+//! settled at the level that gives the static torque of the pose
+//! ([`ActivatedJumper::initial_state`]), whatever the curves ask for at
+//! t = 0, so no jump gets a torque at once (since session 18; before, each
+//! activation started at its excitation at t = 0, and an optimum could push
+//! fully from the first instant). A statically initialized file holds
+//! still. [`PeakTorques::of_envelopes`] takes the peaks from the optimizer's
 //! envelopes (the most each allows, `E T0`; defaults cited in `SOURCES.md`).
 //! The peak is part of the model, not only a clip: Eq. 3's rise is faster at
 //! high excitation, so the same curve with larger peaks (smaller `x`) lags
@@ -58,7 +64,7 @@ use crate::optimize::envelope::Envelopes;
 use crate::passive::InvalidConstant;
 use crate::simulate::{Joints, NY, NonFiniteTorque, Sample, State, split};
 use crate::simulate::{Jumper, SimError, SimErrorKind, SimOptions, SimResult};
-use crate::summary;
+use crate::{statics, summary};
 
 /// States: q and u (as [`State`]), then the extensor activations of the
 /// four joints, then the flexor activations.
@@ -136,6 +142,24 @@ pub struct PeakTorques {
     pub force_velocity: Option<Envelopes>,
 }
 
+/// Each generator's fraction of its maximum at rest (`isometric`:
+/// `(extensors, flexors)`) that the joint torques `torques` ask for, in
+/// [0, 1]: a positive torque excites the extensor, a negative one the
+/// flexor (the excitations of a curve's values, and the settled activations
+/// of the static torques).
+fn fractions_at_rest(torques: &Joints, isometric: &(Joints, Joints)) -> (Joints, Joints) {
+    let fraction = |t: f64, most: f64| (t / most).clamp(0.0, 1.0);
+    (
+        torques.zip_map(&isometric.0, fraction),
+        (-torques).zip_map(&isometric.1, fraction),
+    )
+}
+
+/// Relative difference (over at least 1 N m) above which a settled
+/// activation's torque is not the static torque it was set for (it
+/// saturated); unsaturated ones agree to rounding.
+const HELD: f64 = 1e-9;
+
 /// Breakpoints of [`ActivatedJumper::excitation_breakpoints`] closer than
 /// this (s) are one.
 const BREAKPOINT_SEPARATION: f64 = 1e-9;
@@ -201,12 +225,9 @@ impl PeakTorques {
         match &self.force_velocity {
             None => (ext, flex),
             Some(e) => {
-                // As `Envelopes::limits`, extending at `w` being `u = -w`.
-                let shape = e.joints()[joint.min(3)];
-                let hi = generator_maximum(e, shape.extension_t0, shape.extension_omega_max, -u);
-                let lo = generator_maximum(e, shape.flexion_t0, shape.flexion_omega_max, u);
+                let (lo, hi) = e.limits_with(joint, u, generator_maximum);
                 let (peak_ext, peak_flex) = e.peak(joint);
-                (ext * hi / peak_ext, flex * lo / peak_flex)
+                (ext * hi / peak_ext, flex * -lo / peak_flex)
             }
         }
     }
@@ -298,29 +319,44 @@ pub struct ActivatedJumper<'a> {
     peaks: PeakTorques,
     /// The generators' maxima at rest ([`PeakTorques::isometric`]).
     isometric: (Joints, Joints),
+    /// The static torques of the settings' pose and passive torques (N m).
+    holding: Joints,
+    /// The activations that give them at rest, `(extensors, flexors)`
+    /// ([`ActivatedJumper::initial_state`]).
+    at_rest: (Joints, Joints),
     /// The first non-finite torque met, to explain a failed integration.
     nonfinite: Option<NonFiniteTorque>,
 }
 
 impl<'a> ActivatedJumper<'a> {
-    pub fn new(jumper: &'a Jumper, dynamics: ActivationDynamics, peaks: PeakTorques) -> Self {
-        ActivatedJumper {
+    /// The activated jumper; an error if no torques hold its pose still
+    /// (the static torques, [`statics::static_torques`], were not finite).
+    pub fn new(
+        jumper: &'a Jumper,
+        dynamics: ActivationDynamics,
+        peaks: PeakTorques,
+    ) -> Result<Self, SimError> {
+        let isometric = peaks.isometric();
+        let holding = statics::static_torques(jumper.model(), jumper.passive(), jumper.q0())
+            .map(Joints::from)
+            .map_err(|e| {
+                let m = format!("the activations at rest: {e}");
+                SimError::new(SimErrorKind::InvalidSettings(m), 0.0)
+            })?;
+        Ok(ActivatedJumper {
             jumper,
             dynamics,
             peaks,
-            isometric: peaks.isometric(),
+            isometric,
+            holding,
+            at_rest: fractions_at_rest(&holding, &isometric),
             nonfinite: None,
-        }
+        })
     }
 
     /// The excitations at `t`: `(extensors, flexors)`, each in [0, 1].
     pub fn excitations(&self, t: f64) -> (Joints, Joints) {
-        let wanted = self.jumper.actuator_torques(t);
-        let fraction = |t: f64, most: f64| (t / most).clamp(0.0, 1.0);
-        (
-            wanted.zip_map(&self.isometric.0, fraction),
-            (-wanted).zip_map(&self.isometric.1, fraction),
-        )
+        fractions_at_rest(&self.jumper.actuator_torques(t), &self.isometric)
     }
 
     /// The times where an excitation has a kink: a curve crosses 0 (one
@@ -344,16 +380,44 @@ impl<'a> ActivatedJumper<'a> {
         times
     }
 
-    /// The settings file's pose at rest, each activation at its excitation
-    /// at t = 0 (so a statically initialized file starts in equilibrium).
+    /// The settings file's pose at rest, each activation settled at the
+    /// level that holds the pose still with the passive torques selected
+    /// (the static torques of the lab's Initialize button, as fractions of
+    /// the generators' maxima at rest): the jumper stands still in its
+    /// squat, as Pandy et al. (1990) start in static equilibrium, and the
+    /// excitations drive the activations away from there by Eq. 3. A curve's
+    /// value at t = 0 is then an excitation like any other, not a torque the
+    /// joint has at once. A statically initialized file's excitations are
+    /// these levels, so it holds still. A static torque beyond its
+    /// generator's maximum at rest saturates (activation 1), and the pose
+    /// does not hold ([`ActivatedJumper::unheld_static_torques`]).
     pub fn initial_state(&self) -> ActivatedState {
-        let (ext, flex) = self.excitations(0.0);
+        let (ext, flex) = self.at_rest;
         let mut y = ActivatedState::zeros();
         y.fixed_rows_mut::<NY>(0)
             .copy_from(&self.jumper.initial_state());
         y.fixed_rows_mut::<NQ>(NY).copy_from(&ext);
         y.fixed_rows_mut::<NQ>(NY + NQ).copy_from(&flex);
         y
+    }
+
+    /// The static torques (N m, positive in extension) that the settled
+    /// activations of [`ActivatedJumper::initial_state`] do not give, with
+    /// the generators' maxima at rest they exceed: `(joint, torque,
+    /// maximum)`, for each joint whose pose does not hold.
+    pub fn unheld_static_torques(&self) -> Vec<(usize, f64, f64)> {
+        let y0 = self.initial_state();
+        let given = self.torques(&y0);
+        let (ext, flex) = self.isometric;
+        let holding = self.holding;
+        // Unsaturated, the settled torque is the static one up to rounding.
+        (0..NQ)
+            .filter(|&j| (given[j] - holding[j]).abs() > HELD * holding[j].abs().max(1.0))
+            .map(|j| {
+                let most = if holding[j] >= 0.0 { ext[j] } else { flex[j] };
+                (j, holding[j], most)
+            })
+            .collect()
     }
 
     /// The joint torques the activations produce (N m, positive in extension).
@@ -421,7 +485,7 @@ pub fn simulate_activated(
 ) -> Result<ActivatedRun, SimError> {
     let duration = jumper.duration();
     validate_inputs(dynamics, peaks, options, duration)?;
-    let mut ode = ActivatedJumper::new(jumper, dynamics, peaks);
+    let mut ode = ActivatedJumper::new(jumper, dynamics, peaks)?;
     let y0 = ode.initial_state();
     let integrator_options = Options {
         rtol: options.rtol,
@@ -648,7 +712,7 @@ pub fn simulate_with_activation(
             0.0,
         ));
     }
-    let mut ode = ActivatedJumper::new(jumper, dynamics, peaks);
+    let mut ode = ActivatedJumper::new(jumper, dynamics, peaks)?;
     let y0 = ode.initial_state();
     let radau = RadauConfig {
         breakpoints: ode.excitation_breakpoints().into(),

@@ -12,6 +12,7 @@ use std::time::{Duration, Instant};
 use clap::Args;
 use serde::Serialize;
 
+use crate::activation::{ActivatedJumper, Activation};
 use crate::optimize::envelope::{self, Excursion};
 use crate::settings::{self, MAX_POSE_DEG, Pose, Settings};
 use crate::simulate::{
@@ -115,27 +116,28 @@ pub struct InitArgs {
 }
 
 /// With an `[activation]` table, the static torques a generator cannot give
-/// at rest (their excitation saturates, so the pose does not hold).
+/// at rest (their settled activation saturates, so the pose does not hold;
+/// [`ActivatedJumper::unheld_static_torques`]).
 fn saturated_static_torques(settings: &Settings) -> Vec<String> {
-    let Some(table) = &settings.activation else {
+    // A file `statics::initialize` just wrote builds; if not, the
+    // simulation will say why.
+    let Ok(jumper) = Jumper::new(settings) else {
         return Vec::new();
     };
-    let (ext, flex) = table
-        .peaks(&crate::optimize::envelope::of_settings(settings).0)
-        .isometric();
-    let c = &settings.controls;
-    settings::CURVES
-        .iter()
-        .zip([c.toe[0], c.ankle[0], c.knee[0], c.hip[0]])
-        .enumerate()
-        .filter_map(|(j, (name, t))| {
-            let most = if t >= 0.0 { ext[j] } else { flex[j] };
-            (t.abs() > most).then(|| {
-                format!(
-                    "the static {name} torque {t:.1} N m exceeds its generator's maximum at rest \
-                     ({most:.1} N m): with activation dynamics the pose will not hold"
-                )
-            })
+    let Some(&Activation { dynamics, peaks }) = jumper.activation() else {
+        return Vec::new();
+    };
+    let Ok(ode) = ActivatedJumper::new(&jumper, dynamics, peaks) else {
+        return Vec::new();
+    };
+    ode.unheld_static_torques()
+        .into_iter()
+        .map(|(j, t, most)| {
+            format!(
+                "the static {} torque {t:.1} N m exceeds its generator's maximum at rest \
+                 ({most:.1} N m): with activation dynamics the pose will not hold",
+                settings::CURVES[j]
+            )
         })
         .collect()
 }

@@ -263,6 +263,11 @@ impl Jumper {
         self.standing_height
     }
 
+    /// The initial joint angles (rad, toe to hip).
+    pub fn q0(&self) -> [f64; NQ] {
+        self.q0
+    }
+
     /// The initial state: the pose's angles, zero speeds.
     pub fn initial_state(&self) -> State {
         let mut y = State::zeros();

@@ -45,7 +45,7 @@ fn activation_follows_the_closed_form_of_eq_3() {
         .expect("the default pose initializes");
     let jumper = Jumper::new(&settings).unwrap();
     let peaks = PeakTorques::of_envelopes(&Envelopes::DEFAULT);
-    let mut ode = ActivatedJumper::new(&jumper, SLOW, peaks);
+    let mut ode = ActivatedJumper::new(&jumper, SLOW, peaks).unwrap();
     let (x_ext, x_flex) = ode.excitations(0.0);
     assert!(x_ext.iter().all(|&x| x > 0.05 && x < 1.0), "{x_ext}");
     // Extensors start off (they rise), flexors fully on (they fall: x = 0
@@ -81,20 +81,84 @@ fn activation_follows_the_closed_form_of_eq_3() {
 
 #[test]
 fn a_static_file_stays_still_with_activation_dynamics() {
-    // Each activation starts at its excitation, so the static torques hold
-    // the pose (statics::initial_settings solves for them independently).
+    // Each activation starts at the level that holds the pose, and the
+    // static file's excitations stay there (statics::initial_settings
+    // solves for them independently).
     for (ground, ligament) in [(false, false), (true, false), (false, true), (true, true)] {
         let settings = statics::initial_settings(Pose::default(), ground, ligament).unwrap();
         let jumper = Jumper::new(&settings).unwrap();
         let peaks = PeakTorques::of_envelopes(&Envelopes::DEFAULT);
         let run = simulate_activated(&jumper, SLOW, peaks, &SimOptions::default()).unwrap();
-        let y0 = ActivatedJumper::new(&jumper, SLOW, peaks).initial_state();
+        let y0 = ActivatedJumper::new(&jumper, SLOW, peaks)
+            .unwrap()
+            .initial_state();
         let drift = (run.final_state - y0).amax();
         assert!(
             drift < 1e-6,
             "ground {ground}, ligament {ligament}: drift {drift}"
         );
     }
+}
+
+#[test]
+fn every_activated_jump_starts_in_static_equilibrium() {
+    // Whatever the curves ask for at t = 0, the activations start at the
+    // levels that hold the pose: no joint accelerates and the floor carries
+    // the body weight (F_N = m_total g), with each passive combination. The
+    // curves here ask for 40 N m more than static at every joint (checked),
+    // so starting each activation at its excitation fails this.
+    for (ground, ligament) in [(false, false), (true, false), (false, true), (true, true)] {
+        let mut settings = task1();
+        // Task 1's first nodes are about static; these push at once.
+        for curve in settings.controls.curves_mut() {
+            curve[0] += 40.0;
+        }
+        settings.passive.ground = ground;
+        settings.passive.ligament = ligament;
+        let jumper = Jumper::new(&settings).unwrap();
+        let peaks = ActivationSettings::default().peaks(&Envelopes::DEFAULT);
+        let mut ode = ActivatedJumper::new(&jumper, SLOW, peaks).unwrap();
+        let y0 = ode.initial_state();
+        let mut dy = y0;
+        integrators::OdeProblem::rhs(&mut ode, 0.0, &y0, &mut dy);
+        let udot = dy.rows(NQ, NQ).amax();
+        assert!(
+            udot < 1e-9,
+            "ground {ground}, ligament {ligament}: u' {udot}"
+        );
+        let skeleton = ActivatedJumper::skeleton(&y0);
+        let f_n = jumper.normal_force_under(&skeleton, &ode.torques(&y0));
+        let weight = settings.model().total_mass() * settings.model().params().g;
+        assert!((f_n - weight).abs() < 1e-9 * weight, "{f_n} vs {weight}");
+        // The curves do move the activations from there at once.
+        assert!(dy.rows(NY, 2 * NQ).amax() > 0.01);
+        let curves = jumper.actuator_torques(0.0);
+        assert!((ode.torques(&y0) - curves).amax() > 10.0);
+        assert!(ode.unheld_static_torques().is_empty());
+    }
+}
+
+#[test]
+fn a_static_torque_beyond_its_generator_is_reported_and_does_not_hold() {
+    // Generators of 100 N m at rest cannot hold the default squat's knee
+    // (about 136 N m) and hip (about 103 N m); the toe (85) and ankle (37)
+    // hold.
+    let settings = statics::initial_settings(Pose::default(), false, false).unwrap();
+    let jumper = Jumper::new(&settings).unwrap();
+    let small = Joints::repeat(100.0);
+    let peaks = PeakTorques {
+        extension: small,
+        flexion: small,
+        force_velocity: None,
+    };
+    let ode = ActivatedJumper::new(&jumper, SLOW, peaks).unwrap();
+    let unheld: Vec<usize> = ode.unheld_static_torques().iter().map(|u| u.0).collect();
+    assert_eq!(unheld, vec![2, 3]);
+    let y0 = ode.initial_state();
+    let mut dy = y0;
+    let mut ode = ode;
+    integrators::OdeProblem::rhs(&mut ode, 0.0, &y0, &mut dy);
+    assert!(dy.rows(NQ, NQ).amax() > 1.0, "the squat sinks");
 }
 
 #[test]
@@ -180,7 +244,7 @@ fn the_state_is_the_skeleton_then_the_activations() {
         flexion: Joints::new(10.0, 20.0, 30.0, 40.0),
         force_velocity: None,
     };
-    let ode = ActivatedJumper::new(&jumper, SLOW, peaks);
+    let ode = ActivatedJumper::new(&jumper, SLOW, peaks).unwrap();
     let mut y = ode.initial_state();
     assert_eq!(ActivatedJumper::skeleton(&y), jumper.initial_state());
     // Rows NY.. are the extensors, NY + NQ.. the flexors, toe to hip.
@@ -199,7 +263,8 @@ fn the_state_is_the_skeleton_then_the_activations() {
             flexion: small,
             force_velocity: None,
         },
-    );
+    )
+    .unwrap();
     let hip_max = (0..=500)
         .map(|i| clipped.excitations(f64::from(i) * 1e-3).0[3])
         .fold(0.0, f64::max);
@@ -462,13 +527,26 @@ fn an_activation_table_makes_simulate_integrate_the_activations() {
     let height = torque_driven.jump_height(last.com[1], last.com_velocity[1]);
     assert!((height - reference.jump_height).abs() < 1e-6);
 
+    // The jump starts from rest in static equilibrium: the first sample's
+    // torques are the static ones (solved independently), not the curves'.
     let first = &result.samples[0];
     let curves = torque_driven.actuator_torques(0.0);
-    let (ext, flex) = peaks.isometric();
+    let settings = task1();
+    let holding = statics::static_torques(
+        &settings.model(),
+        &settings.passive.model(),
+        settings.pose.q0(),
+    )
+    .unwrap();
     for j in 0..NQ {
-        assert!(curves[j] > -flex[j] && curves[j] < ext[j]);
-        assert!((first.actuator[j] - curves[j]).abs() < 1e-9, "joint {j}");
+        let (given, wanted) = (first.actuator[j], holding[j]);
+        assert!(
+            (given - wanted).abs() < 1e-9,
+            "joint {j}: {given} vs {wanted}"
+        );
     }
+    // (The file's first nodes are the static torques rounded to 0.1 N m.)
+    assert!((curves - Joints::from(holding)).amax() > 1e-3);
     let plain = simulate(&task1(), &SimOptions::default()).unwrap().summary;
     assert!(
         (result.summary.max_jump_height - plain.max_jump_height).abs() > 1e-3,
@@ -716,7 +794,7 @@ fn a_non_finite_torque_is_named_with_activation_too() {
     use jumper::simulate::TorqueSource;
     let jumper = Jumper::new(&task1()).unwrap();
     let peaks = ActivationSettings::default().peaks(&Envelopes::DEFAULT);
-    let mut ode = ActivatedJumper::new(&jumper, SLOW, peaks);
+    let mut ode = ActivatedJumper::new(&jumper, SLOW, peaks).unwrap();
     let mut y = ode.initial_state();
     let mut dy = y;
     ode.rhs(0.0, &y, &mut dy);

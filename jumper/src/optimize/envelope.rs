@@ -165,9 +165,23 @@ impl Envelopes {
     /// The admissible torque interval `[min, max]` (N m, positive in
     /// extension) of `joint` at joint speed `u` (rad/s, positive in flexion).
     pub fn limits(&self, joint: usize, u: f64) -> (f64, f64) {
+        self.limits_with(joint, u, Self::torque)
+    }
+
+    /// [`Envelopes::limits`] with another curve in place of the hyperbola
+    /// ([`Envelopes::torque`]'s arguments: `t0`, `omega_max`, the speed in
+    /// the torque's own direction): the one place that says extending at
+    /// speed `w` is `u = -w` and flexion torques are negative.
+    #[inline]
+    pub fn limits_with(
+        &self,
+        joint: usize,
+        u: f64,
+        curve: impl Fn(&Self, f64, f64, f64) -> f64,
+    ) -> (f64, f64) {
         let j = self.joints()[joint.min(3)];
-        let max_ext = self.torque(j.extension_t0, j.extension_omega_max, -u);
-        let max_flex = self.torque(j.flexion_t0, j.flexion_omega_max, u);
+        let max_ext = curve(self, j.extension_t0, j.extension_omega_max, -u);
+        let max_flex = curve(self, j.flexion_t0, j.flexion_omega_max, u);
         (-max_flex, max_ext)
     }
 

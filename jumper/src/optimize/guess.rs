@@ -365,9 +365,9 @@ pub fn path_settings(settings: &Settings, path: &Path) -> Option<Settings> {
             None => torque,
             Some((dynamics, peaks)) => {
                 // Rates by central differences inside [0, tf]; none at the
-                // first node, where the simulation starts each activation
-                // settled at its excitation (`ActivatedJumper::initial_state`;
-                // the path starts at rest, so the speed's rate is 0 there).
+                // first node, where the path starts at rest and the
+                // simulation starts each activation settled at its static
+                // level (`ActivatedJumper::initial_state`).
                 let (t0, t1) = ((t - RATE_STEP).max(0.0), (t + RATE_STEP).min(tf));
                 let rate = if k == 0 {
                     Joints::zeros()
