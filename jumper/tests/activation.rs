@@ -538,8 +538,8 @@ fn an_activation_table_makes_simulate_integrate_the_activations() {
         settings.pose.q0(),
     )
     .unwrap();
-    for j in 0..NQ {
-        let (given, wanted) = (first.actuator[j], holding[j]);
+    for (j, &wanted) in holding.iter().enumerate() {
+        let given = first.actuator[j];
         assert!(
             (given - wanted).abs() < 1e-9,
             "joint {j}: {given} vs {wanted}"
