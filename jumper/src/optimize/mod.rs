@@ -623,12 +623,14 @@ const MAX_FD_STEP: f64 = 1e-2;
 /// [`guess::path_settings`]) is fitted by tracking and refined by single
 /// shooting, every simulation with the activation, with a difference step
 /// of at least [`ACTIVATED_FD_STEP`]; with `guess = false`, the file's own
-/// nodes are refined. From the default `[activation]`, 30 s, the guesses
-/// reached 0.2807, 0.2738, 0.2742 and 0.2744 m on the problems of tasks 1,
-/// 3, 5 and 7 (no passive torques, ground, ligament, both), against
-/// 0.2461, 0.2520, 0.2310 and 0.2462 m from the task files' nodes
-/// (NOTES.md, session 17). CMA-ES only simulates, and takes the
-/// configuration as it is.
+/// nodes are refined. From the default `[activation]`, 30 s, medians over
+/// three difference steps, the guesses reached 0.2744, 0.2634, 0.2738 and
+/// 0.2733 m on the problems of tasks 1, 3, 5 and 7 (no passive torques,
+/// ground, ligament, both; NOTES.md, session 18, every jump starting in
+/// static equilibrium), against 0.2461, 0.2520, 0.2310 and 0.2462 m from
+/// the task files' nodes (session 16, each activation starting at its
+/// excitation). CMA-ES only simulates, and takes the configuration as it
+/// is.
 fn activated_config(config: OptimizeSettings) -> OptimizeSettings {
     match config.method {
         Method::Sqp => OptimizeSettings {
