@@ -12,7 +12,10 @@ Usage (from the repository root; prints a settings file with `[activation]`):
 Assumes the default envelopes (`Envelopes::DEFAULT`, jumper/src/optimize/
 envelope.rs) and the default `[activation]` table (20 ms rise, 200 ms fall,
 peaks E T0, torque-velocity on); NOTES.md (optimize, session 16) has what
-it gave.
+it gave. Written when each activation started at its excitation at t = 0;
+since session 18 the activations start at the levels that hold the pose,
+so a jump whose first torques are far from static (an optimum's) starts
+slower than its torque-driven model here assumes.
 """
 import csv, sys, math, re
 # Envelopes::DEFAULT: curvature, eccentric ratio, eccentric slope ratio.
