@@ -480,8 +480,9 @@ fn activated(mut settings: Settings, table: ActivationSettings) -> Settings {
 /// `simulate` of a file with `[activation]` is the sixteen-state jump:
 /// its samples end where `simulate_activated` (a plain solve to the end,
 /// no events, no samples) ends, its actuator torques are the activations'
-/// (equal to the curves at t = 0, where each activation starts at its
-/// excitation), and the jump differs from the torque-driven one.
+/// (equal to the static torques at t = 0, where each activation starts at
+/// the level that holds the pose), and the jump differs from the
+/// torque-driven one.
 #[test]
 fn an_activation_table_makes_simulate_integrate_the_activations() {
     let settings = activated(task1(), ActivationSettings::default());

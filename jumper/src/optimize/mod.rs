@@ -1552,7 +1552,8 @@ impl Optimizer {
         // Under activation (no shooting) the starts take the paths in the
         // shooting order too, the countermovement first: without passive
         // torques, 60 s, paths 0 and 1 stopped at 0.2105 and 0.2128 m and
-        // path 2 reached 0.2795 m (NOTES.md, session 17).
+        // path 2 reached 0.2795 m (NOTES.md, session 17, when each
+        // activation started at its excitation).
         let shooting = cx.shooting.filter(|_| k.is_multiple_of(2));
         let activated = p.base.activation.is_some();
         let path_index = match (shooting, shoots) {
