@@ -459,6 +459,41 @@ impl OdeProblem<Const<N_STATES>> for ActivatedJumper<'_> {
     }
 }
 
+/// The activation dynamics at one output sample: fractions in [0, 1], toe
+/// to hip.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ActivationSample {
+    /// The extensors' and the flexors' excitations (from the curves).
+    pub excitation: (Joints, Joints),
+    /// The extensors' and the flexors' activations (the states).
+    pub activation: (Joints, Joints),
+}
+
+impl ActivationSample {
+    /// The sample's values in [`csv_header`]'s order.
+    pub fn columns(&self) -> Vec<f64> {
+        let (x, a) = (&self.excitation, &self.activation);
+        [&x.0, &x.1, &a.0, &a.1]
+            .into_iter()
+            .flat_map(|v| v.iter().copied())
+            .collect()
+    }
+}
+
+/// Column names of the activated time series after the lab's
+/// ([`crate::simulate::csv_header`]): excitations `x_ext_*`, `x_flex_*`,
+/// then activations `a_ext_*`, `a_flex_*`, toe to hip.
+pub fn csv_header() -> Vec<String> {
+    ["x_ext", "x_flex", "a_ext", "a_flex"]
+        .iter()
+        .flat_map(|p| {
+            crate::settings::CURVES
+                .iter()
+                .map(move |j| format!("{p}_{j}"))
+        })
+        .collect()
+}
+
 /// The end of an activated simulation.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ActivatedRun {
@@ -741,7 +776,22 @@ pub fn simulate_with_activation(
                 Sample::under(jumper, t, &ActivatedJumper::skeleton(y), peaks.torques(y))
             })
             .collect();
-        crate::simulate::result_of_samples(jumper, options, &limits, samples, solution, None)
+        let activations = solution
+            .t
+            .iter()
+            .zip(&solution.y)
+            .map(|(&t, y)| ActivationSample {
+                excitation: ode.excitations(t),
+                activation: (
+                    y.fixed_rows::<NQ>(NY).into_owned(),
+                    y.fixed_rows::<NQ>(NY + NQ).into_owned(),
+                ),
+            })
+            .collect();
+        SimResult {
+            activations: Some(activations),
+            ..crate::simulate::result_of_samples(jumper, options, &limits, samples, solution, None)
+        }
     };
     match outcome {
         Ok(solution) => Ok(result(&solution)),

@@ -41,7 +41,9 @@ pub struct SimulateArgs {
     #[arg(long)]
     pub json: bool,
     /// Write timeseries.csv, the three plots (PNG and SVG) and a stick-figure
-    /// filmstrip into this directory (created if needed).
+    /// filmstrip into this directory (created if needed); with an
+    /// `[activation]` table also the activations' plot, and the CSV adds each
+    /// sample's excitations and activations.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Integration method: radau (Radau IIA order 5, for the stiff passive
@@ -464,7 +466,7 @@ fn write_outputs(dir: &Path, result: &SimResult) -> Result<Vec<PathBuf>, String>
         .map_err(|e| format!("cannot create output directory {}: {e}", dir.display()))?;
     let csv_path = dir.join("timeseries.csv");
     let mut csv = Vec::new();
-    simulate::write_csv(&result.samples, &mut csv)
+    simulate::write_csv(result, &mut csv)
         .and_then(|()| write_atomically(&csv_path, &csv))
         .map_err(|e| format!("cannot write {}: {e}", csv_path.display()))?;
     let mut files = vec![csv_path];

@@ -9,9 +9,10 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::{FontStyle, register_font};
 
+use crate::activation::ActivationSample;
 use crate::cli::{write_atomically, write_via_temp};
 use crate::settings::CURVES;
-use crate::simulate::{Sample, SimResult};
+use crate::simulate::{Joints, Sample, SimResult};
 
 /// Size of each line plot, pixels.
 const PLOT_SIZE: (u32, u32) = (900, 560);
@@ -54,6 +55,8 @@ pub(crate) struct LinePlot {
     pub zero_line: bool,
     /// Points marked with a circle (the control nodes of a torque plot).
     pub markers: Vec<(f64, f64)>,
+    /// Where the legend goes (default upper right).
+    pub legend: SeriesLabelPosition,
 }
 
 impl LinePlot {
@@ -64,6 +67,7 @@ impl LinePlot {
             series,
             zero_line: false,
             markers: Vec::new(),
+            legend: SeriesLabelPosition::UpperRight,
         }
     }
 }
@@ -122,6 +126,47 @@ pub(crate) fn control_torques_plot(
         markers: nodes,
         ..LinePlot::new("Control torques", "torque (N m)", joint_series(curves))
     }
+}
+
+/// The activations of each joint's generators (t, fraction): extensors
+/// above zero, flexors below (as `-a`), in the joint's colour.
+pub(crate) fn activations_plot(
+    extensors: [Vec<(f64, f64)>; 4],
+    flexors: [Vec<(f64, f64)>; 4],
+) -> LinePlot {
+    let flexors = flexors.map(|d| d.into_iter().map(|(t, a)| (t, -a)).collect());
+    let series = joint_series(extensors)
+        .into_iter()
+        .map(|(name, color, data)| (format!("{name} extensor"), color, data))
+        .chain(
+            joint_series(flexors)
+                .into_iter()
+                .map(|(name, color, data)| (format!("{name} flexor (-)"), color, data)),
+        )
+        .collect();
+    LinePlot {
+        zero_line: true,
+        // The jump starts on its extensors, so the lower left is clearest.
+        legend: SeriesLabelPosition::LowerLeft,
+        ..LinePlot::new(
+            "Activations (seed Eq. 3): extensors up, flexors down",
+            "activation",
+            series,
+        )
+    }
+}
+
+fn activations(samples: &[Sample], activations: &[ActivationSample]) -> LinePlot {
+    let along = |a: fn(&ActivationSample) -> &Joints| -> [Vec<(f64, f64)>; 4] {
+        std::array::from_fn(|j| {
+            samples
+                .iter()
+                .zip(activations)
+                .map(|(s, x)| (s.t, a(x)[j]))
+                .collect()
+        })
+    };
+    activations_plot(along(|x| &x.activation.0), along(|x| &x.activation.1))
 }
 
 fn joint_angles(samples: &[Sample]) -> LinePlot {
@@ -221,7 +266,7 @@ where
         .label_font((FONT, 16))
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK.mix(0.5))
-        .position(SeriesLabelPosition::UpperRight)
+        .position(plot.legend.clone())
         .draw()
         .map_err(err)?;
     Ok(())
@@ -348,17 +393,22 @@ fn write_figure(
     Ok(vec![png_path, svg_path])
 }
 
-/// Writes `joint_angles`, `ground_forces`, `com_height` and `filmstrip`, each
-/// as `.png` and `.svg`, into `dir`; returns the files written.
+/// Writes `joint_angles`, `ground_forces`, `com_height` and `filmstrip`
+/// (and with activation dynamics `activations`), each as `.png` and `.svg`,
+/// into `dir`; returns the files written.
 pub fn write_all(dir: &Path, result: &SimResult) -> Result<Vec<PathBuf>, String> {
     register_fonts()?;
     let samples = &result.samples;
     let mut files = Vec::new();
-    for (stem, plot) in [
+    let mut plots = vec![
         ("joint_angles", joint_angles(samples)),
         ("ground_forces", ground_forces(samples)),
         ("com_height", com_height(samples)),
-    ] {
+    ];
+    if let Some(a) = &result.activations {
+        plots.push(("activations", activations(samples, a)));
+    }
+    for (stem, plot) in plots {
         files.extend(write_figure(
             dir,
             stem,

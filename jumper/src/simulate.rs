@@ -694,6 +694,9 @@ pub struct SimResult {
     pub stats: IntegratorStats,
     /// Radau's steps, with [`SimOptions::record_steps`].
     pub steps: Option<StepRecord>,
+    /// With activation dynamics, each sample's excitations and activations
+    /// (at the samples' times); `None` for the torque-driven jumper.
+    pub activations: Option<Vec<crate::activation::ActivationSample>>,
 }
 
 /// Where a non-finite torque came from.
@@ -1095,10 +1098,12 @@ where
         summary,
         stats: IntegratorStats::new(options, &solution.stats),
         steps,
+        activations: None,
     }
 }
 
-/// Column names of [`write_csv`], in order.
+/// Column names of [`write_csv`], in order (with activation dynamics,
+/// [`crate::activation::csv_header`]'s follow).
 pub fn csv_header() -> Vec<String> {
     let mut h = vec!["t".to_string()];
     for prefix in ["q", "u", "udot", "T", "Tp"] {
@@ -1120,11 +1125,17 @@ pub fn csv_header() -> Vec<String> {
 
 /// Writes the time series as CSV (SI units: s, rad, rad/s, N m, N, m):
 /// angles `q_*`, speeds `u_*`, accelerations `udot_*`, actuator torques `T_*`,
-/// passive torques `Tp_*`, ground forces, mass centre and point positions.
-pub fn write_csv(samples: &[Sample], out: &mut impl Write) -> io::Result<()> {
-    writeln!(out, "{}", csv_header().join(","))?;
+/// passive torques `Tp_*`, ground forces, mass centre and point positions;
+/// with activation dynamics, then each sample's excitations and activations
+/// (fractions; [`crate::activation::csv_header`]).
+pub fn write_csv(result: &SimResult, out: &mut impl Write) -> io::Result<()> {
+    let mut header = csv_header();
+    if result.activations.is_some() {
+        header.extend(crate::activation::csv_header());
+    }
+    writeln!(out, "{}", header.join(","))?;
     let mut line = String::new();
-    for s in samples {
+    for (i, s) in result.samples.iter().enumerate() {
         line.clear();
         let mut push = |x: f64| {
             if !line.is_empty() {
@@ -1142,6 +1153,9 @@ pub fn write_csv(samples: &[Sample], out: &mut impl Write) -> io::Result<()> {
         }
         s.com.iter().chain(&s.com_velocity).for_each(|&x| push(x));
         s.points.iter().flatten().for_each(|&x| push(x));
+        if let Some(a) = result.activations.as_ref().and_then(|a| a.get(i)) {
+            a.columns().iter().for_each(|&x| push(x));
+        }
         writeln!(out, "{line}")?;
     }
     Ok(())

@@ -813,3 +813,106 @@ fn a_non_finite_torque_is_named_with_activation_too() {
     ode.rhs(0.2, &y, &mut dy);
     assert_eq!(ode.nonfinite().map(|n| n.joint), Some("knee"));
 }
+
+/// The time series of an activated jump (`timeseries.csv`) carries each
+/// sample's excitations and activations: the excitations are the curves'
+/// fractions of the generators' maxima at rest, the activations start at
+/// the static levels and follow seed Eq. 3 from the excitations (checked
+/// by the trapezoidal rule between the 1 ms samples, independent of the
+/// integrator), and the actuator torques are what the activations give at
+/// rest. A torque-driven file has none of these columns.
+#[test]
+fn the_activated_time_series_has_excitations_and_activations_that_follow_eq_3() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/settings/task7-ground-ligament.toml"
+    );
+    let plain = Settings::load(path).unwrap();
+    let settings = activated(plain.clone(), ActivationSettings::default());
+    let csv = |s: &Settings| {
+        let result = simulate(s, &SimOptions::default()).unwrap();
+        let mut out = Vec::new();
+        jumper::simulate::write_csv(&result, &mut out).unwrap();
+        String::from_utf8(out).unwrap()
+    };
+    let plain_csv = csv(&plain);
+    assert!(!plain_csv.lines().next().unwrap().contains("a_ext"));
+    let text = csv(&settings);
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).expect(name);
+    let joints = ["toe", "ankle", "knee", "hip"];
+    let peaks = ActivationSettings::default().peaks(&Envelopes::DEFAULT);
+    let (iso_ext, iso_flex) = peaks.isometric();
+    let jumper = Jumper::new(&settings).unwrap();
+    let holding = statics::static_torques(
+        &settings.model(),
+        &settings.passive.model(),
+        settings.pose.q0(),
+    )
+    .unwrap();
+    let (t, dt) = (col("t"), 1e-3);
+    let mut errors = Vec::new();
+    for (j, name) in joints.iter().enumerate() {
+        let x = [
+            col(&format!("x_ext_{name}")),
+            col(&format!("x_flex_{name}")),
+        ];
+        let a = [
+            col(&format!("a_ext_{name}")),
+            col(&format!("a_flex_{name}")),
+        ];
+        // At rest, the static torque.
+        let first = &rows[0];
+        let torque = first[a[0]] * iso_ext[j] - first[a[1]] * iso_flex[j];
+        assert!((torque - holding[j]).abs() < 1e-9, "{name}: {torque}");
+        assert!((first[col(&format!("T_{name}"))] - holding[j]).abs() < 1e-9);
+        for r in &rows {
+            let curve = jumper.actuator_torques(r[t])[j];
+            let want = [
+                (curve / iso_ext[j]).clamp(0.0, 1.0),
+                (-curve / iso_flex[j]).clamp(0.0, 1.0),
+            ];
+            for side in 0..2 {
+                assert!(
+                    (r[x[side]] - want[side]).abs() < 1e-12,
+                    "{name} at {}",
+                    r[t]
+                );
+                let v = r[a[side]];
+                assert!((-1e-6..=1.0 + 1e-6).contains(&v), "{name} at {}: {v}", r[t]);
+            }
+        }
+        // Eq. 3 between samples: a(t + dt) - a(t) against the trapezoid of
+        // the rates (the rule's error is O(dt^3 a'''), larger at the
+        // excitations' kinks).
+        for w in rows.windows(2) {
+            if (w[1][t] - w[0][t] - dt).abs() > 1e-12 {
+                continue;
+            }
+            for side in 0..2 {
+                let rate = |r: &Vec<f64>| SLOW.rate(r[x[side]], r[a[side]]);
+                let step = w[1][a[side]] - w[0][a[side]];
+                let trapezoid = 0.5 * dt * (rate(&w[0]) + rate(&w[1]));
+                errors.push((step - trapezoid).abs());
+            }
+        }
+    }
+    // Task 7 activated: median 1.8e-9, 99th percentile 3.2e-6, worst
+    // 2.5e-4 (the ankle flexor's excitation saturating at 0.459 s); a
+    // wrong column is off by dt times a rate, 1e-3 and more.
+    errors.sort_by(f64::total_cmp);
+    let percentile_99 = errors[errors.len() * 99 / 100];
+    let worst = errors[errors.len() - 1];
+    assert!(
+        percentile_99 < 1e-5,
+        "Eq. 3, 99th percentile: {percentile_99}"
+    );
+    assert!(worst < 1e-3, "Eq. 3 by the trapezoidal rule: {worst}");
+    // The activations moved (the file is not static).
+    let knee = col("a_ext_knee");
+    assert!((rows[0][knee] - rows[rows.len() / 2][knee]).abs() > 0.01);
+}

@@ -372,6 +372,22 @@ fn the_model_window_switches_activation_dynamics_on() {
     // The simulator shows what `simulate` gives for the file, activated.
     let direct = jumper::simulate::simulate(&h.state().settings, &Default::default()).unwrap();
     assert_eq!(lagged, direct.summary.max_jump_height);
+    // The plots show the activations (extensors up, flexors negated), the
+    // simulation's at every sample.
+    let run = h.state().run.as_ref().unwrap();
+    let shown = run.plots.activations.as_ref().expect("activations plotted");
+    let states = direct.activations.as_ref().unwrap();
+    for (k, series) in shown.iter().enumerate() {
+        assert_eq!(series.len(), run.t.len());
+        for (p, a) in series.iter().zip(states) {
+            let want = if k < 4 {
+                a.activation.0[k]
+            } else {
+                -a.activation.1[k - 4]
+            };
+            assert_eq!(p.y, want);
+        }
+    }
 
     h.get_by_label("Rise (ms)").set_value_accesskit(10.0);
     h.run();
@@ -380,6 +396,7 @@ fn the_model_window_switches_activation_dynamics_on() {
     // Off and on again keeps the edited table.
     click(&mut h, "Activation dynamics (seed Eq. 3)");
     assert_eq!(rise(&h), None);
+    assert!(h.state().run.as_ref().unwrap().plots.activations.is_none());
     click(&mut h, "Activation dynamics (seed Eq. 3)");
     assert_eq!(rise(&h), Some(0.010));
     // Each step undoes.

@@ -1,5 +1,6 @@
 //! The result plots: joint angles (deg), ground reaction forces (N) and the
-//! mass-centre height (m) against time, the comparison run drawn faintly,
+//! mass-centre height (m) against time (with activation dynamics also the
+//! activations), the comparison run drawn faintly,
 //! and a cursor at the animation time (drag in a plot to scrub).
 
 use eframe::egui::{self, Color32};
@@ -40,15 +41,41 @@ impl JumperApp {
         let mut scrub = None;
         ui.horizontal_top(|ui| {
             ui.spacing_mut().item_spacing = egui::vec2(gap, gap);
-            scrub = scrub.or(angles_plot(
-                ui,
-                run,
-                reference,
-                reference_name,
-                egui::vec2(w, avail.y),
-                time,
-                tf,
-            ));
+            // With activation dynamics the activations share the left
+            // column with the angles.
+            match &run.plots.activations {
+                None => {
+                    scrub = scrub.or(angles_plot(
+                        ui,
+                        run,
+                        reference,
+                        reference_name,
+                        egui::vec2(w, avail.y),
+                        time,
+                        tf,
+                    ));
+                }
+                Some(activations) => {
+                    ui.vertical(|ui| {
+                        scrub = scrub.or(angles_plot(
+                            ui,
+                            run,
+                            reference,
+                            reference_name,
+                            egui::vec2(w, h),
+                            time,
+                            tf,
+                        ));
+                        scrub = scrub.or(activations_plot(
+                            ui,
+                            activations,
+                            egui::vec2(w, h),
+                            time,
+                            tf,
+                        ));
+                    });
+                }
+            }
             ui.vertical(|ui| {
                 scrub = scrub.or(forces_plot(ui, run, reference, egui::vec2(w, h), time, tf));
                 scrub = scrub.or(height_plot(
@@ -146,6 +173,32 @@ fn angles_plot(
         }
         pui.vline(VLine::new("", time).color(CURSOR).width(1.0));
     });
+    scrub_time(&resp)
+}
+
+/// Extensor activations above zero, flexor activations below (negated),
+/// in the joints' colours.
+fn activations_plot(
+    ui: &mut egui::Ui,
+    activations: &[Vec<PlotPoint>; 8],
+    size: egui::Vec2,
+    time: f64,
+    tf: f64,
+) -> Option<f64> {
+    let label = "activation (extensors +, flexors -)";
+    let resp = base_plot("activations", size, tf, label)
+        .include_y(1.0)
+        .include_y(-1.0)
+        .show(ui, |pui| {
+            pui.set_plot_bounds_x(-0.01 * tf..=1.02 * tf);
+            pui.hline(HLine::new("", 0.0).color(Color32::from_gray(90)).width(1.0));
+            // A joint's two lines share its name: one legend entry each.
+            for (k, a) in activations.iter().enumerate() {
+                let j = k % 4;
+                pui.line(result_line(CURVES[j], a, CURVE_COLORS[j]));
+            }
+            pui.vline(VLine::new("", time).color(CURSOR).width(1.0));
+        });
     scrub_time(&resp)
 }
 

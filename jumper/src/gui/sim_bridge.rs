@@ -49,6 +49,9 @@ pub struct PlotData {
     /// How far outside it a torque may be (N m, the settings'
     /// `torque_tolerance`).
     pub envelope_tolerance: f64,
+    /// With activation dynamics, each joint's extensor activation and its
+    /// flexor activation negated (toe..hip, then toe..hip), over time.
+    pub activations: Option<[Vec<PlotPoint>; 8]>,
 }
 
 /// The lower and upper envelope lines of one joint, `[t, N m]` per sample.
@@ -132,6 +135,24 @@ fn build_run(settings: Settings, result: SimResult, elapsed: Duration) -> Run {
     let (envelopes, tolerance) = envelope::of_settings(&settings);
     plots.envelope_tolerance = tolerance;
     let excursions = envelopes.excursions(&result.samples, tolerance);
+    plots.activations = result.activations.as_ref().map(|a| {
+        std::array::from_fn(|k| {
+            let (j, flexor) = (k % 4, k >= 4);
+            result
+                .samples
+                .iter()
+                .zip(a)
+                .map(|(s, x)| {
+                    let v = if flexor {
+                        -x.activation.1[j]
+                    } else {
+                        x.activation.0[j]
+                    };
+                    PlotPoint::new(s.t, v)
+                })
+                .collect()
+        })
+    });
     let mut t = Vec::with_capacity(n);
     let mut q = Vec::with_capacity(n);
     let mut points = Vec::with_capacity(n);
