@@ -155,6 +155,18 @@ fn fractions_at_rest(torques: &Joints, isometric: &(Joints, Joints)) -> (Joints,
     )
 }
 
+/// A static torque the generators cannot give at rest
+/// ([`ActivatedJumper::unheld_static_torques`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UnheldTorque {
+    /// The joint, toe (0) to hip (3).
+    pub joint: usize,
+    /// The static torque, N m, positive in extension.
+    pub torque: f64,
+    /// The maximum at rest of the generator it needs (magnitude, N m).
+    pub maximum: f64,
+}
+
 /// Relative difference (over at least 1 N m) above which a settled
 /// activation's torque is not the static torque it was set for (it
 /// saturated); unsaturated ones agree to rounding.
@@ -401,11 +413,10 @@ impl<'a> ActivatedJumper<'a> {
         y
     }
 
-    /// The static torques (N m, positive in extension) that the settled
-    /// activations of [`ActivatedJumper::initial_state`] do not give, with
-    /// the generators' maxima at rest they exceed: `(joint, torque,
-    /// maximum)`, for each joint whose pose does not hold.
-    pub fn unheld_static_torques(&self) -> Vec<(usize, f64, f64)> {
+    /// The static torques that the settled activations of
+    /// [`ActivatedJumper::initial_state`] do not give, for each joint whose
+    /// pose does not hold.
+    pub fn unheld_static_torques(&self) -> Vec<UnheldTorque> {
         let y0 = self.initial_state();
         let given = self.torques(&y0);
         let (ext, flex) = self.isometric;
@@ -413,9 +424,10 @@ impl<'a> ActivatedJumper<'a> {
         // Unsaturated, the settled torque is the static one up to rounding.
         (0..NQ)
             .filter(|&j| (given[j] - holding[j]).abs() > HELD * holding[j].abs().max(1.0))
-            .map(|j| {
-                let most = if holding[j] >= 0.0 { ext[j] } else { flex[j] };
-                (j, holding[j], most)
+            .map(|j| UnheldTorque {
+                joint: j,
+                torque: holding[j],
+                maximum: if holding[j] >= 0.0 { ext[j] } else { flex[j] },
             })
             .collect()
     }

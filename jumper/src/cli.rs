@@ -134,11 +134,13 @@ fn saturated_static_torques(settings: &Settings) -> Vec<String> {
     };
     ode.unheld_static_torques()
         .into_iter()
-        .map(|(j, t, most)| {
+        .map(|u| {
             format!(
-                "the static {} torque {t:.1} N m exceeds its generator's maximum at rest \
-                 ({most:.1} N m): with activation dynamics the pose will not hold",
-                settings::CURVES[j]
+                "the static {} torque {:.1} N m exceeds its generator's maximum at rest \
+                 ({:.1} N m): with activation dynamics the pose will not hold",
+                settings::CURVES[u.joint],
+                u.torque,
+                u.maximum
             )
         })
         .collect()

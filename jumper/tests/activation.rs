@@ -152,8 +152,15 @@ fn a_static_torque_beyond_its_generator_is_reported_and_does_not_hold() {
         force_velocity: None,
     };
     let ode = ActivatedJumper::new(&jumper, SLOW, peaks).unwrap();
-    let unheld: Vec<usize> = ode.unheld_static_torques().iter().map(|u| u.0).collect();
-    assert_eq!(unheld, vec![2, 3]);
+    let unheld = ode.unheld_static_torques();
+    assert_eq!(
+        unheld.iter().map(|u| u.joint).collect::<Vec<_>>(),
+        vec![2, 3]
+    );
+    for u in &unheld {
+        assert_eq!(u.maximum, 100.0);
+        assert!(u.torque > 100.0, "{u:?}");
+    }
     let y0 = ode.initial_state();
     let mut dy = y0;
     let mut ode = ode;
