@@ -134,14 +134,14 @@ pub(crate) fn activations_plot(
     extensors: [Vec<(f64, f64)>; 4],
     flexors: [Vec<(f64, f64)>; 4],
 ) -> LinePlot {
+    // One legend entry per joint: its flexor line is unnamed.
     let flexors = flexors.map(|d| d.into_iter().map(|(t, a)| (t, -a)).collect());
     let series = joint_series(extensors)
         .into_iter()
-        .map(|(name, color, data)| (format!("{name} extensor"), color, data))
         .chain(
             joint_series(flexors)
                 .into_iter()
-                .map(|(name, color, data)| (format!("{name} flexor (-)"), color, data)),
+                .map(|(_, color, data)| (String::new(), color, data)),
         )
         .collect();
     LinePlot {
@@ -245,14 +245,18 @@ where
     }
     for (name, color, data) in &plot.series {
         let color = *color;
-        chart
+        let drawn = chart
             .draw_series(LineSeries::new(
                 data.iter().copied().filter(|p| p.1.is_finite()),
                 color.stroke_width(2),
             ))
-            .map_err(err)?
-            .label(name.as_str())
-            .legend(move |(x, y)| PathElement::new([(x, y), (x + 24, y)], color.stroke_width(2)));
+            .map_err(err)?;
+        // An unnamed series has no legend entry.
+        if !name.is_empty() {
+            drawn.label(name.as_str()).legend(move |(x, y)| {
+                PathElement::new([(x, y), (x + 24, y)], color.stroke_width(2))
+            });
+        }
     }
     chart
         .draw_series(

@@ -592,6 +592,17 @@ fn export_report_writes_a_png() {
     let bytes = std::fs::read(&path).expect("report written");
     assert_eq!(&bytes[1..4], b"PNG");
     assert!(bytes.len() > 20_000, "a report with text and plots");
+    // With activation dynamics the report adds the activations' panel.
+    h.state_mut().settings.activation = Some(Default::default());
+    click(&mut h, "Simulate");
+    assert!(h.state().run.as_ref().unwrap().plots.activations.is_some());
+    let activated = std::env::var_os("JUMPER_REPORT_PNG")
+        .map_or_else(|| dir.path().join("activated.png"), Into::into);
+    h.state_mut().export_field = activated.display().to_string();
+    click(&mut h, "Export report PNG");
+    let with = std::fs::read(&activated).expect("activated report written");
+    assert_eq!(&with[1..4], b"PNG");
+    assert_ne!(with, bytes);
 }
 
 #[test]

@@ -68,7 +68,8 @@ pub fn save_rgba_png(path: &Path, width: usize, height: usize, rgba: &[u8]) -> R
 const MAX_WARNING_LINES: usize = 6;
 const WARNING_LINE: i32 = 19;
 
-/// Draws the report image: numbers, joint angles, ground forces, height, torques.
+/// Draws the report image: numbers, joint angles, ground forces, height,
+/// torques (and with activation dynamics the activations).
 pub fn write_report(path: &Path, run: &Run, settings_file: &str) -> Result<(), String> {
     plots::register_fonts()?;
     if let Some(dir) = path.parent()
@@ -136,11 +137,10 @@ pub fn write_report(path: &Path, run: &Run, settings_file: &str) -> Result<(), S
             .map_err(|e| err(&e))?;
     }
 
-    let areas = body.split_evenly((2, 2));
     let xy = |points: &[PlotPoint]| points.iter().map(|p| (p.x, p.y)).collect::<Vec<_>>();
     let c = &run.settings.controls;
     let curves = c.curves();
-    let panels = [
+    let mut panels = vec![
         plots::joint_angles_plot(std::array::from_fn(|j| xy(&run.plots.angles[j]))),
         plots::ground_forces_plot(xy(&run.plots.normal_force), xy(&run.plots.tangential_force)),
         plots::com_height_plot(xy(&run.plots.height)),
@@ -162,6 +162,15 @@ pub fn write_report(path: &Path, run: &Run, settings_file: &str) -> Result<(), S
                 .collect(),
         ),
     ];
+    // With activation dynamics, the activations too (a fifth panel).
+    if let Some(a) = &run.plots.activations {
+        let magnitude = |points: &[PlotPoint]| points.iter().map(|p| (p.x, p.y.abs())).collect();
+        panels.push(plots::activations_plot(
+            std::array::from_fn(|j| magnitude(&a[j])),
+            std::array::from_fn(|j| magnitude(&a[4 + j])),
+        ));
+    }
+    let areas = body.split_evenly(if panels.len() > 4 { (3, 2) } else { (2, 2) });
     for (area, plot) in areas.iter().zip(&panels) {
         plots::draw_lines(area, plot).map_err(|e| err(&e))?;
     }
