@@ -164,10 +164,12 @@ pub fn write_report(path: &Path, run: &Run, settings_file: &str) -> Result<(), S
     ];
     // With activation dynamics, the activations too (a fifth panel).
     if let Some(a) = &run.plots.activations {
-        let magnitude = |points: &[PlotPoint]| points.iter().map(|p| (p.x, p.y.abs())).collect();
+        // The plot data holds the flexors negated; `activations_plot` takes
+        // them as they are and negates them itself.
+        let flexor = |points: &[PlotPoint]| points.iter().map(|p| (p.x, -p.y)).collect();
         panels.push(plots::activations_plot(
-            std::array::from_fn(|j| magnitude(&a[j])),
-            std::array::from_fn(|j| magnitude(&a[4 + j])),
+            std::array::from_fn(|j| xy(&a[j])),
+            std::array::from_fn(|j| flexor(&a[4 + j])),
         ));
     }
     let areas = body.split_evenly(if panels.len() > 4 { (3, 2) } else { (2, 2) });

@@ -43,39 +43,22 @@ impl JumperApp {
             ui.spacing_mut().item_spacing = egui::vec2(gap, gap);
             // With activation dynamics the activations share the left
             // column with the angles.
-            match &run.plots.activations {
-                None => {
-                    scrub = scrub.or(angles_plot(
-                        ui,
-                        run,
-                        reference,
-                        reference_name,
-                        egui::vec2(w, avail.y),
-                        time,
-                        tf,
-                    ));
+            let activations = run.plots.activations.as_ref();
+            let angles_height = if activations.is_some() { h } else { avail.y };
+            ui.vertical(|ui| {
+                scrub = scrub.or(angles_plot(
+                    ui,
+                    run,
+                    reference,
+                    reference_name,
+                    egui::vec2(w, angles_height),
+                    time,
+                    tf,
+                ));
+                if let Some(a) = activations {
+                    scrub = scrub.or(activations_plot(ui, a, egui::vec2(w, h), time, tf));
                 }
-                Some(activations) => {
-                    ui.vertical(|ui| {
-                        scrub = scrub.or(angles_plot(
-                            ui,
-                            run,
-                            reference,
-                            reference_name,
-                            egui::vec2(w, h),
-                            time,
-                            tf,
-                        ));
-                        scrub = scrub.or(activations_plot(
-                            ui,
-                            activations,
-                            egui::vec2(w, h),
-                            time,
-                            tf,
-                        ));
-                    });
-                }
-            }
+            });
             ui.vertical(|ui| {
                 scrub = scrub.or(forces_plot(ui, run, reference, egui::vec2(w, h), time, tf));
                 scrub = scrub.or(height_plot(
