@@ -326,6 +326,42 @@ impl Settings {
             .collect()
     }
 
+    /// Whether curve `j` (joint order) is locked: left out of the
+    /// `[optimize]` table's `free_curves`, so the optimizer leaves it as it
+    /// is (the lab's task 9 locks the toe and the ankle) and the simulator's
+    /// editor takes no edits to it. Without the table every curve is free.
+    pub fn curve_locked(&self, j: usize) -> bool {
+        CURVES.get(j).is_some_and(|name| {
+            self.optimize
+                .as_ref()
+                .is_some_and(|o| !o.free_curves.iter().any(|c| c == name))
+        })
+    }
+
+    /// These settings with curve `j` locked or freed: the `[optimize]`
+    /// table's `free_curves` rewritten in joint order, the table created if
+    /// there is none and dropped when it is left holding only defaults.
+    pub fn with_curve_locked(&self, j: usize, locked: bool) -> Settings {
+        let mut s = self.clone();
+        let free = CURVES
+            .iter()
+            .enumerate()
+            .filter(|&(i, _)| {
+                if i == j {
+                    !locked
+                } else {
+                    !self.curve_locked(i)
+                }
+            })
+            .map(|(_, name)| name.to_string())
+            .collect();
+        s.optimize.get_or_insert_with(Default::default).free_curves = free;
+        if s.optimize.as_ref() == Some(&OptimizeSettings::default()) {
+            s.optimize = None;
+        }
+        s
+    }
+
     /// The settings as TOML text, with the explanatory header comments.
     pub fn to_toml_string(&self) -> String {
         #[derive(Serialize)]
@@ -1543,5 +1579,45 @@ hip   = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10.5]
         let mut s = Settings::default();
         s.controls.duration = 0.0;
         assert_eq!(s.validate().unwrap_err().key(), Some("controls.duration"));
+    }
+
+    #[test]
+    fn locking_a_curve_edits_free_curves_and_nothing_else() {
+        let locks = |s: &Settings| -> Vec<bool> { (0..4).map(|j| s.curve_locked(j)).collect() };
+        let plain = Settings::default();
+        assert_eq!(locks(&plain), [false; 4], "no table: all free");
+        let task9 = plain.with_curve_locked(1, true).with_curve_locked(0, true);
+        assert_eq!(locks(&task9), [true, true, false, false]);
+        let table = task9.optimize.as_ref().unwrap();
+        assert_eq!(table.free_curves, ["knee", "hip"]);
+        assert_eq!(
+            OptimizeSettings {
+                free_curves: OptimizeSettings::default().free_curves,
+                ..table.clone()
+            },
+            OptimizeSettings::default(),
+            "only free_curves differs from the defaults"
+        );
+        // Saved and loaded, the locks come back.
+        let back = Settings::from_toml_str(&task9.to_toml_string(), "task9.toml").unwrap();
+        assert_eq!(back, task9);
+        // Freed again, the table holds only defaults and goes away.
+        let freed = task9
+            .with_curve_locked(0, false)
+            .with_curve_locked(1, false);
+        assert_eq!(freed, plain);
+        // A table's other keys stay; free_curves comes out in joint order.
+        let mut tuned = plain.clone();
+        tuned.optimize = Some(OptimizeSettings {
+            free_curves: vec!["hip".into(), "toe".into()],
+            budget_seconds: 5.0,
+            ..OptimizeSettings::default()
+        });
+        let t = tuned.with_curve_locked(3, true).with_curve_locked(2, false);
+        let o = t.optimize.unwrap();
+        assert_eq!(o.free_curves, ["toe", "knee"]);
+        assert_eq!(o.budget_seconds, 5.0);
+        // No such curve: nothing is locked.
+        assert!(!task9.curve_locked(4));
     }
 }

@@ -107,7 +107,8 @@ use crate::settings::{CURVES, NODES, Settings};
 #[serde(default, deny_unknown_fields)]
 pub struct OptimizeSettings {
     /// The curves the optimizer may change (default all four); the others
-    /// are locked.
+    /// are locked (the simulator's "Lock" checkboxes edit this list:
+    /// [`Settings::curve_locked`]).
     pub free_curves: Vec<String>,
     /// If given, only these node indices (0-9) of the free curves are free.
     #[serde(skip_serializing_if = "Option::is_none")]
