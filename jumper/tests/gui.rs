@@ -169,6 +169,70 @@ fn a_locked_curve_does_not_move() {
     assert_eq!(h.state().settings.controls.knee, before);
 }
 
+/// The editor's locks are the optimizer's (the lab's task 9 locks the toe
+/// and the ankle): a lock is an undoable edit of the settings, saved and
+/// loaded with the file, the last free curve cannot be locked, and a
+/// locked curve stays as it is in the optimizer's best jump.
+#[test]
+fn curves_locked_in_the_editor_stay_as_they_are_in_the_optimizer() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("task9.toml");
+    let mut h = harness(JumperApp::new());
+    let base = h.state().settings.clone();
+    let locks = |h: &Harness<'_, JumperApp>| -> Vec<bool> {
+        (0..4).map(|j| h.state().settings.curve_locked(j)).collect()
+    };
+    click(&mut h, "Lock toe");
+    click(&mut h, "Lock ankle");
+    assert_eq!(locks(&h), [true, true, false, false]);
+    click(&mut h, "Undo");
+    assert_eq!(
+        locks(&h),
+        [true, false, false, false],
+        "undo frees the ankle"
+    );
+    click(&mut h, "Redo");
+    // Not all four: the optimizer would have nothing to change.
+    click(&mut h, "Lock knee");
+    click(&mut h, "Lock hip");
+    assert_eq!(locks(&h), [true, true, true, false]);
+    click(&mut h, "Lock knee");
+    assert_eq!(locks(&h), [true, true, false, false]);
+
+    h.state_mut().file_field = path.display().to_string();
+    h.run();
+    click(&mut h, "Save");
+    let saved = Settings::load(&path).unwrap();
+    assert_eq!(
+        (0..4).map(|j| saved.curve_locked(j)).collect::<Vec<_>>(),
+        [true, true, false, false]
+    );
+    let mut fresh = harness(JumperApp::new());
+    fresh.state_mut().file_field = path.display().to_string();
+    fresh.run();
+    click(&mut fresh, "Load");
+    assert_eq!(locks(&fresh), [true, true, false, false], "locks loaded");
+
+    click(&mut h, "Optimization");
+    assert!(
+        h.query_by_label_contains("unlocked curves (knee, hip)")
+            .is_some()
+    );
+    h.get_by_label("Budget (s)").set_value_accesskit(2.0);
+    h.run();
+    h.get_by_label("Start optimization").click();
+    h.step();
+    h.step();
+    let start = std::time::Instant::now();
+    while h.state().optimization.running && start.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        h.step();
+    }
+    let best = h.state().optimization.best.clone().expect("a best jump");
+    assert_eq!(best.controls.toe, base.controls.toe);
+    assert_eq!(best.controls.ankle, base.controls.ankle);
+}
+
 #[test]
 fn toggling_a_checkbox_changes_the_result() {
     let mut h = harness(JumperApp::new());

@@ -80,6 +80,9 @@ pub enum Action {
     Undo,
     Redo,
     ResetCurve(usize),
+    /// Lock (true) or free curve j: an undoable edit of the `[optimize]`
+    /// table's `free_curves` ([`Settings::with_curve_locked`]).
+    LockCurve(usize, bool),
     PinRun,
     UnpinRun,
     ExportReport,
@@ -368,6 +371,9 @@ impl JumperApp {
                 }
             }
             Action::ResetCurve(j) => self.reset_curve(j),
+            Action::LockCurve(j, locked) => {
+                self.apply_edit(self.settings.with_curve_locked(j, locked))
+            }
             Action::PinRun => {
                 if let Some(run) = &self.run {
                     self.pinned = Some(run.clone());

@@ -4,6 +4,7 @@
 use eframe::egui::{self, Color32, DragValue, RichText};
 
 use super::app::{Action, JumperApp, Mode};
+use crate::settings::CURVES;
 
 /// Allowed initial angles (deg): generous, the model decides what is sensible.
 const ANGLE_RANGE: std::ops::RangeInclusive<f64> = -90.0..=180.0;
@@ -155,11 +156,20 @@ impl JumperApp {
     }
 
     fn optimization_panel(&mut self, ui: &mut egui::Ui) {
-        ui.label(
-            "Searches the control nodes for the highest jump with F_N >= 0, no \
-             hyperextension, torques inside their envelopes and forces near zero at the \
-             end, from the current settings.",
-        );
+        let free: Vec<&str> = (0..CURVES.len())
+            .filter(|&j| !self.settings.curve_locked(j))
+            .map(|j| CURVES[j])
+            .collect();
+        ui.label(format!(
+            "Searches the nodes of the unlocked curves ({}) for the highest jump with \
+             F_N >= 0, no hyperextension, torques inside their envelopes and forces near \
+             zero at the end.",
+            if free.is_empty() {
+                "none".to_string()
+            } else {
+                free.join(", ")
+            }
+        ));
         if self.settings.activation.is_some() {
             ui.label(
                 RichText::new(

@@ -60,8 +60,6 @@ pub fn nodes_outside(run: &Run, j: usize, nodes: &[[f64; 2]]) -> Vec<[f64; 2]> {
 /// Editing state of the torque curves.
 #[derive(Debug, Clone, Default)]
 pub struct EditorState {
-    /// Curves that do not take edits.
-    pub locked: [bool; 4],
     /// The node last pressed: (curve, node).
     pub selected: Option<(usize, usize)>,
     /// The node being dragged.
@@ -154,11 +152,36 @@ impl JumperApp {
                 t
             ));
             let label = ui.label("Selected node torque (N m)");
-            let locked = self.editor.locked[j];
+            let locked = self.settings.curve_locked(j);
             let value = &mut self.settings.controls.curves_mut()[j][i];
             ui.add_enabled(!locked, DragValue::new(value).speed(1.0).max_decimals(3))
                 .labelled_by(label.id);
         });
+    }
+
+    /// The "Lock <curve>" checkbox: a locked curve takes no edits here and
+    /// stays as it is in the optimizer (the settings' `[optimize]`
+    /// `free_curves`, saved with the file). The last free curve cannot be
+    /// locked while the pose and duration are fixed: the optimizer would
+    /// have nothing to change (the settings loader rejects such a table).
+    fn lock_checkbox(&mut self, ui: &mut egui::Ui, j: usize) {
+        let name = CURVES[j];
+        let mut locked = self.settings.curve_locked(j);
+        let toggled = self.settings.with_curve_locked(j, !locked);
+        let allowed = toggled
+            .optimize
+            .as_ref()
+            .is_none_or(|o| o.validate().is_ok());
+        let response = ui
+            .add_enabled(
+                allowed,
+                egui::Checkbox::new(&mut locked, format!("Lock {name}")),
+            )
+            .on_hover_text("A locked curve takes no edits, and the optimizer leaves it as it is")
+            .on_disabled_hover_text("The last free curve: the optimizer needs one to change");
+        if response.changed() {
+            self.queue(Action::LockCurve(j, locked));
+        }
     }
 
     fn curve(&mut self, ui: &mut egui::Ui, j: usize, size: egui::Vec2) {
@@ -169,11 +192,10 @@ impl JumperApp {
                     .strong()
                     .color(CURVE_COLORS[j]),
             );
-            ui.checkbox(&mut self.editor.locked[j], format!("Lock {name}"))
-                .on_hover_text("A locked curve takes no edits");
+            self.lock_checkbox(ui, j);
             if ui
                 .add_enabled(
-                    !self.editor.locked[j],
+                    !self.settings.curve_locked(j),
                     egui::Button::new(format!("Reset {name}")).small(),
                 )
                 .on_hover_text("Set this curve's nodes to the static torque of the pose")
@@ -210,7 +232,7 @@ impl JumperApp {
             let (best_lo, best_hi) = best.as_deref().map_or((lo, hi), |b| fit_range(b, &[]));
             (lo.min(best_lo), hi.max(best_hi))
         });
-        let locked = self.editor.locked[j];
+        let locked = self.settings.curve_locked(j);
         let selected = self.editor.selected;
         let color = if locked {
             Color32::GRAY
@@ -327,7 +349,7 @@ impl JumperApp {
             )
         });
         if self.editor.dragging.is_none()
-            && !self.editor.locked[j]
+            && !self.settings.curve_locked(j)
             && (response.is_pointer_button_down_on() || response.clicked())
             // A quick click (press and release in one frame) has no press origin left.
             && let Some(origin) = origin.or_else(|| response.interact_pointer_pos())
