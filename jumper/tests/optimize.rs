@@ -501,6 +501,53 @@ fn jumper_optimize_writes_a_file_that_reproduces_its_height() {
     assert_eq!(out.status.code(), Some(2));
 }
 
+/// `--knee-hip-only` (the lab's task 9) is part of the problem, not of one
+/// run: the best file records the toe and ankle as locked, so optimizing
+/// that file again (without the flag) or loading it into the simulator
+/// keeps them as the input had them.
+#[test]
+fn the_best_file_of_a_knee_and_hip_run_keeps_the_toe_and_ankle_locked() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("task9.toml");
+    let mut base = static_settings();
+    base.controls.duration = 0.2;
+    base.optimize = Some(OptimizeSettings {
+        final_force_tolerance: 1e7,
+        friction: false,
+        max_evaluations: 25,
+        guess: false,
+        ..OptimizeSettings::default()
+    });
+    base.save(&input).unwrap();
+    let optimize = |from: &std::path::Path, to: &std::path::Path, flag: Option<&str>| {
+        let out = Command::new(env!("CARGO_BIN_EXE_jumper"))
+            .arg("optimize")
+            .args(flag)
+            .arg("--settings")
+            .arg(from)
+            .arg("-o")
+            .arg(to)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        Settings::load(to).unwrap()
+    };
+    let first = dir.path().join("first.toml");
+    let best = optimize(&input, &first, Some("--knee-hip-only"));
+    let locks: Vec<bool> = (0..4).map(|j| best.curve_locked(j)).collect();
+    assert_eq!(locks, [true, true, false, false]);
+    assert_ne!(best.controls.knee, base.controls.knee, "the knee moved");
+    // Again from the best file, without the flag.
+    let again = optimize(&first, &dir.path().join("again.toml"), None);
+    assert_eq!(again.controls.toe, base.controls.toe);
+    assert_eq!(again.controls.ankle, base.controls.ankle);
+    assert_ne!(again.controls.hip, best.controls.hip, "the hip moved");
+}
+
 /// A `[model]` table is the body optimized for: the best file keeps it,
 /// both reports name it, and its height is the height of that body (the
 /// same nodes on the model file's body jump differently).

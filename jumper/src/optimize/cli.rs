@@ -10,7 +10,7 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::Serialize;
 
-use super::{OptimizeResult, Optimizer, PhaseReport, StopReason, Violations};
+use super::{OptimizeResult, OptimizeSettings, Optimizer, PhaseReport, StopReason, Violations};
 use crate::settings::Settings;
 use crate::summary::Summary;
 
@@ -59,7 +59,7 @@ pub struct OptimizeArgs {
     #[arg(long)]
     pub seed: Option<u32>,
     /// Only the knee and hip curves free (the lab's task 9), overriding
-    /// optimize.free_curves.
+    /// optimize.free_curves; the best file saved records it.
     #[arg(long)]
     pub knee_hip_only: bool,
 }
@@ -109,10 +109,18 @@ pub fn default_output(input: &Path) -> PathBuf {
 
 /// Runs `jumper optimize`.
 pub fn run_optimize(args: &OptimizeArgs) -> ExitCode {
-    let settings = match Settings::load(&args.settings) {
+    let mut settings = match Settings::load(&args.settings) {
         Ok(s) => s,
         Err(e) => return fail(EXIT_USAGE, &e.to_string()),
     };
+    if args.knee_hip_only {
+        // Into the settings, not only the run: the best file saved keeps
+        // the toe and ankle locked when it is optimized or edited again.
+        settings
+            .optimize
+            .get_or_insert_with(Default::default)
+            .free_curves = OptimizeSettings::knee_and_hip().free_curves;
+    }
     let mut config = settings.optimize.clone().unwrap_or_default();
     if let Some(b) = args.budget {
         if !(b.is_finite() && b >= 0.0) {
@@ -132,9 +140,6 @@ pub fn run_optimize(args: &OptimizeArgs) -> ExitCode {
     }
     if let Some(seed) = args.seed {
         config.seed = seed;
-    }
-    if args.knee_hip_only {
-        config.free_curves = vec!["knee".into(), "hip".into()];
     }
     let optimizer = match Optimizer::with_config(&settings, config) {
         Ok(o) => o,
