@@ -605,6 +605,10 @@ fn optimization_mode_searches_activated_jumps() {
     assert!(!p.running);
     let best = p.best.expect("a best jump");
     assert!(best.activation.is_some());
+    // The activation note above does not push the button out of the panel.
+    h.run();
+    click(&mut h, "Use the best jump");
+    assert_eq!(h.state().settings, *best);
 }
 
 #[test]

@@ -200,6 +200,22 @@ impl JumperApp {
             } else if ui.button("Start optimization").clicked() {
                 self.start_optimization();
             }
+            // In this row, not below the progress: with activation on, the
+            // text above pushed a button at the bottom out of the panel.
+            let best = self.optimization.best.clone();
+            if let Some(best) = best
+                && !running
+                && ui
+                    .button("Use the best jump")
+                    .on_hover_text("Replace the settings with the optimizer's best (undoable)")
+                    .clicked()
+            {
+                self.apply_edit(*best);
+                // The panels show the editor's jump again (now the best); the
+                // best stays offered, so it can be taken again after an undo.
+                self.optimization_run = None;
+                self.info("Settings replaced by the optimizer's best jump.");
+            }
         });
         let p = &self.optimization;
         if running || p.iteration > 0 {
@@ -244,20 +260,6 @@ impl JumperApp {
                 )
                 .weak(),
             );
-        }
-        let best = p.best.clone();
-        if let Some(best) = best
-            && !running
-            && ui
-                .button("Use the best jump")
-                .on_hover_text("Replace the settings with the optimizer's best (undoable)")
-                .clicked()
-        {
-            self.apply_edit(*best);
-            // The panels show the editor's jump again (now the best); the
-            // best stays offered, so it can be taken again after an undo.
-            self.optimization_run = None;
-            self.info("Settings replaced by the optimizer's best jump.");
         }
     }
 
