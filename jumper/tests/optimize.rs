@@ -534,15 +534,22 @@ fn the_best_file_of_a_knee_and_hip_run_keeps_the_toe_and_ankle_locked() {
             "{}",
             String::from_utf8_lossy(&out.stderr)
         );
-        Settings::load(to).unwrap()
+        (
+            Settings::load(to).unwrap(),
+            String::from_utf8(out.stdout).unwrap(),
+        )
     };
     let first = dir.path().join("first.toml");
-    let best = optimize(&input, &first, Some("--knee-hip-only"));
+    let (best, report) = optimize(&input, &first, Some("--knee-hip-only"));
+    assert!(
+        report.contains("free curves          knee, hip (toe, ankle locked)"),
+        "{report}"
+    );
     let locks: Vec<bool> = (0..4).map(|j| best.curve_locked(j)).collect();
     assert_eq!(locks, [true, true, false, false]);
     assert_ne!(best.controls.knee, base.controls.knee, "the knee moved");
     // Again from the best file, without the flag.
-    let again = optimize(&first, &dir.path().join("again.toml"), None);
+    let (again, _) = optimize(&first, &dir.path().join("again.toml"), None);
     assert_eq!(again.controls.toe, base.controls.toe);
     assert_eq!(again.controls.ankle, base.controls.ankle);
     assert_ne!(again.controls.hip, best.controls.hip, "the hip moved");

@@ -71,6 +71,8 @@ struct JsonReport<'a> {
     output: String,
     /// How the run searched ([`super::OptimizeSettings::describe_method`]).
     method: String,
+    /// The curves the run could change (the others were locked).
+    free_curves: &'a [String],
     /// The file's `[model]` overrides (empty: the model file's parameters).
     model: &'a std::collections::BTreeMap<String, f64>,
     /// The file's `[activation]` table, if any.
@@ -221,6 +223,7 @@ pub fn run_optimize(args: &OptimizeArgs) -> ExitCode {
             settings: args.settings.display().to_string(),
             output: output.display().to_string(),
             method: optimizer.config().describe_method(),
+            free_curves: &optimizer.config().free_curves,
             model: &result.best.settings.model,
             activation: result.best.settings.activation.as_ref(),
             max_jump_height: best.height,
@@ -248,8 +251,7 @@ pub fn run_optimize(args: &OptimizeArgs) -> ExitCode {
             Err(e) => return fail(EXIT_USAGE, &format!("JSON: {e}")),
         }
     } else {
-        let method = optimizer.config().describe_method();
-        crate::cli::print_out(&text_report(&output, &method, &result));
+        crate::cli::print_out(&text_report(&output, optimizer.config(), &result));
     }
     if interrupted {
         // Saved and reported; now end as interrupted, so that a script
@@ -270,12 +272,39 @@ pub fn run_optimize(args: &OptimizeArgs) -> ExitCode {
     }
 }
 
-fn text_report(output: &Path, method: &str, r: &OptimizeResult) -> String {
+/// The free curves, and the locked ones if any: `knee, hip (toe, ankle
+/// locked)`.
+fn free_curves_line(config: &OptimizeSettings) -> String {
+    let locked: Vec<&str> = config
+        .locked_curves()
+        .into_iter()
+        .map(|j| crate::settings::CURVES[j])
+        .collect();
+    let free = if config.free_curves.is_empty() {
+        "none".to_string()
+    } else {
+        config.free_curves.join(", ")
+    };
+    if locked.is_empty() {
+        free
+    } else {
+        format!("{free} ({} locked)", locked.join(", "))
+    }
+}
+
+fn text_report(output: &Path, config: &OptimizeSettings, r: &OptimizeResult) -> String {
     let a = &r.best.assessment;
     let v = &a.violations;
     let mut t = String::new();
     t.push_str(&format!("wrote {}\n", output.display()));
-    t.push_str(&format!("method               {method}\n"));
+    t.push_str(&format!(
+        "method               {}\n",
+        config.describe_method()
+    ));
+    t.push_str(&format!(
+        "free curves          {}\n",
+        free_curves_line(config)
+    ));
     // The body optimized for, when it is not the model file's, and its
     // activation dynamics.
     for line in crate::cli::settings_lines(&r.best.settings) {
