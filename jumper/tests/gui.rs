@@ -673,6 +673,26 @@ fn export_report_writes_a_png() {
     assert_ne!(with, bytes);
 }
 
+/// In a window narrower than the design size the control panel's buttons
+/// wrap onto more rows; the panel scrolls to them instead of clipping the
+/// export row (at 1200 x 800 it lay below the panel's edge, unclickable).
+#[test]
+fn a_narrow_window_scrolls_to_every_control() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("report.png");
+    let mut app = JumperApp::new();
+    app.export_field = path.display().to_string();
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1200.0, 800.0))
+        .build_ui_state(|ui, app: &mut JumperApp| app.ui(ui), app);
+    h.run();
+    h.get_by_label("Export report PNG").scroll_to_me();
+    h.run();
+    click(&mut h, "Export report PNG");
+    let bytes = std::fs::read(&path).expect("report written");
+    assert_eq!(&bytes[1..4], b"PNG");
+}
+
 #[test]
 fn without_a_display_the_binary_points_at_the_command_line() {
     for args in [&[][..], &["gui"][..]] {

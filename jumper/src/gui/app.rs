@@ -468,7 +468,14 @@ impl JumperApp {
             .max(100.0);
         let (animation, plots) = split_v(right, anim_h, gap);
 
-        panel(ui, control, "Control panel", |ui| self.control_panel(ui));
+        // Scrolls rather than clips: in a narrower window the buttons wrap
+        // onto more rows, and in Optimization mode the text can grow.
+        panel(ui, control, "Control panel", |ui| {
+            egui::ScrollArea::vertical()
+                .id_salt("control-scroll")
+                .auto_shrink([false, false])
+                .show(ui, |ui| self.control_panel(ui));
+        });
         panel(ui, torque, "Muscle torques (N m) vs time (s)", |ui| {
             self.torque_editor(ui)
         });

@@ -18,12 +18,7 @@ impl JumperApp {
             ui.radio_value(&mut self.mode, Mode::Optimization, "Optimization");
         });
         if self.mode == Mode::Optimization {
-            // Scrolls rather than clips when the text (activation, messages)
-            // outgrows the panel.
-            egui::ScrollArea::vertical()
-                .id_salt("optimization-scroll")
-                .auto_shrink([false, false])
-                .show(ui, |ui| self.optimization_panel(ui));
+            self.optimization_panel(ui);
             return;
         }
         ui.horizontal(|ui| {
