@@ -563,6 +563,9 @@ fn optimization_mode_runs_the_optimizer_live() {
     let before = h.state().settings.clone();
     click(&mut h, "Use the best jump");
     assert_eq!(h.state().settings, best);
+    // The faint previous run is the jump before it, not the best again.
+    let previous = h.state().previous.as_ref().expect("a previous run");
+    assert_eq!(previous.settings, before);
     // Taken: the panels follow the editor again, which now holds the best.
     assert!(!h.state().showing_best());
     assert_eq!(h.state().shown_run().unwrap().settings, best);
@@ -609,6 +612,56 @@ fn optimization_mode_searches_activated_jumps() {
     h.run();
     click(&mut h, "Use the best jump");
     assert_eq!(h.state().settings, *best);
+}
+
+/// Loading a file while the optimizer runs stops it: its last report does
+/// not bring back a best jump of the old problem to offer over the file.
+#[test]
+fn loading_a_file_stops_a_running_optimization() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("other.toml");
+    let mut other = Settings::default();
+    other.pose.knee = 60.0;
+    other.save(&path).unwrap();
+    let mut h = start_optimizing(600.0);
+    h.state_mut().file_field = path.display().to_string();
+    h.run();
+    h.state_mut().perform(jumper::gui::app::Action::Load);
+    h.run();
+    assert_eq!(h.state().settings, other);
+    assert!(!h.state().optimization.running);
+    // Long enough for a stopped optimizer's final report to arrive.
+    for _ in 0..20 {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        h.step();
+    }
+    assert!(h.state().optimization.best.is_none(), "an old best is back");
+    assert!(h.query_by_label("Use the best jump").is_none());
+}
+
+/// Activation switched off in one file and on again after loading another
+/// starts from that file's table (here the defaults), not the first's.
+#[test]
+fn loading_a_file_forgets_the_activation_table_switched_off() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("plain.toml");
+    Settings::default().save(&path).unwrap();
+    let mut app = JumperApp::new();
+    app.settings.activation = Some(jumper::activation::ActivationSettings {
+        tau_rise: 0.005,
+        ..Default::default()
+    });
+    let mut h = harness(app);
+    click(&mut h, "Model");
+    click(&mut h, "Activation dynamics (seed Eq. 3)");
+    assert!(h.state().settings.activation.is_none());
+    h.state_mut().file_field = path.display().to_string();
+    h.run();
+    h.state_mut().perform(jumper::gui::app::Action::Load);
+    h.run();
+    click(&mut h, "Activation dynamics (seed Eq. 3)");
+    let a = h.state().settings.activation.expect("switched on");
+    assert_eq!(a.tau_rise, 0.020, "the default table, not the old file's");
 }
 
 #[test]

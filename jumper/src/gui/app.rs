@@ -83,6 +83,8 @@ pub enum Action {
     /// Lock (true) or free curve j: an undoable edit of the `[optimize]`
     /// table's `free_curves` ([`Settings::with_curve_locked`]).
     LockCurve(usize, bool),
+    /// Replace the settings with the optimizer's best (undoable).
+    UseBest,
     PinRun,
     UnpinRun,
     ExportReport,
@@ -371,6 +373,7 @@ impl JumperApp {
                 }
             }
             Action::ResetCurve(j) => self.reset_curve(j),
+            Action::UseBest => self.use_best(),
             Action::LockCurve(j, locked) => {
                 self.apply_edit(self.settings.with_curve_locked(j, locked))
             }
@@ -384,6 +387,21 @@ impl JumperApp {
             Action::ExportReport => self.export_report(),
             Action::ExportWindow => self.export_window_requested(),
         }
+    }
+
+    /// "Use the best jump": the optimizer's best into the editor, one
+    /// undoable edit. Queued, not done while the panel is drawn, so that
+    /// the frame's own edit check does not record it a second time (which
+    /// made the faint previous run the best's own).
+    fn use_best(&mut self) {
+        let Some(best) = self.optimization.best.clone() else {
+            return;
+        };
+        self.apply_edit(*best);
+        // The panels show the editor's jump again (now the best); the best
+        // stays offered, so it can be taken again after an undo.
+        self.optimization_run = None;
+        self.info("Settings replaced by the optimizer's best jump.");
     }
 
     fn reset_curve(&mut self, j: usize) {
@@ -431,6 +449,9 @@ impl JumperApp {
             Ok(s) => {
                 self.apply_edit(s);
                 self.forget_best();
+                // Switching activation on again starts from this file's
+                // (or the default) table, not one stashed from the last.
+                self.activation_off = None;
                 self.baseline = self.settings.clone();
                 self.info(format!("Loaded {}", path.display()));
                 self.current_file = Some(path);
@@ -669,9 +690,17 @@ impl JumperApp {
         }
     }
 
-    /// Drops a finished optimization's best (a new file is a new problem);
-    /// a running optimizer's later reports bring a best again.
+    /// Drops the optimization's best, for a new file is a new problem: a
+    /// running optimizer is stopped and no longer heard from, so that its
+    /// last report does not bring back a best of the old problem.
     fn forget_best(&mut self) {
+        if let Some(stop) = self.optimization_stop.take() {
+            stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        }
+        if self.optimization_rx.take().is_some() && self.optimization.running {
+            self.optimization.running = false;
+            self.optimization.message = "stopped: another file was loaded".into();
+        }
         self.optimization_run = None;
         self.optimization.best = None;
     }

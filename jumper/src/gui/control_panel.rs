@@ -202,19 +202,14 @@ impl JumperApp {
             }
             // In this row, not below the progress: with activation on, the
             // text above pushed a button at the bottom out of the panel.
-            let best = self.optimization.best.clone();
-            if let Some(best) = best
+            if self.optimization.best.is_some()
                 && !running
                 && ui
                     .button("Use the best jump")
                     .on_hover_text("Replace the settings with the optimizer's best (undoable)")
                     .clicked()
             {
-                self.apply_edit(*best);
-                // The panels show the editor's jump again (now the best); the
-                // best stays offered, so it can be taken again after an undo.
-                self.optimization_run = None;
-                self.info("Settings replaced by the optimizer's best jump.");
+                self.queue(Action::UseBest);
             }
         });
         let p = &self.optimization;
