@@ -159,8 +159,9 @@ impl JumperApp {
         });
     }
 
-    /// The "Lock <curve>" checkbox: a locked curve takes no edits here and
-    /// stays as it is in the optimizer (the settings' `[optimize]`
+    /// The "Lock <curve>" checkbox: a locked curve takes no drags or resets
+    /// here (Initialize, which sets every curve, still does) and stays as it
+    /// is in the optimizer (the settings' `[optimize]`
     /// `free_curves`, saved with the file). The last free curve cannot be
     /// locked while the pose and duration are fixed: the optimizer would
     /// have nothing to change (the settings loader rejects such a table).
@@ -177,7 +178,10 @@ impl JumperApp {
                 allowed,
                 egui::Checkbox::new(&mut locked, format!("Lock {name}")),
             )
-            .on_hover_text("A locked curve takes no edits, and the optimizer leaves it as it is")
+            .on_hover_text(
+                "A locked curve takes no drags or resets, and the optimizer leaves it as it is \
+                 (Initialize still sets every curve to the static torques)",
+            )
             .on_disabled_hover_text("The last free curve: the optimizer needs one to change");
         if response.changed() {
             self.queue(Action::LockCurve(j, locked));
