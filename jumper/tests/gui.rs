@@ -746,6 +746,25 @@ fn a_narrow_window_scrolls_to_every_control() {
     assert_eq!(&bytes[1..4], b"PNG");
 }
 
+/// The model window in the smallest window (900 x 600), with activation on
+/// and a model override (its tallest content), scrolls to its last switch.
+#[test]
+fn the_model_window_scrolls_in_a_small_window() {
+    let mut app = JumperApp::new();
+    app.settings.activation = Some(Default::default());
+    app.settings.model.insert("m_trunk".into(), 60.0);
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(900.0, 600.0))
+        .build_ui_state(|ui, app: &mut JumperApp| app.ui(ui), app);
+    h.run();
+    click(&mut h, "Model");
+    h.get_by_label("Torque-velocity").scroll_to_me();
+    h.run();
+    click(&mut h, "Torque-velocity");
+    let a = h.state().settings.activation.expect("still on");
+    assert!(!a.force_velocity, "the switch was reached and clicked");
+}
+
 #[test]
 fn without_a_display_the_binary_points_at_the_command_line() {
     for args in [&[][..], &["gui"][..]] {

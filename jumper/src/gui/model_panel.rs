@@ -28,6 +28,9 @@ impl JumperApp {
         egui::Window::new("Model parameters")
             .open(&mut open)
             .resizable(false)
+            // Kept on the screen and scrolled when taller than it (a small
+            // window with activation on and a model override).
+            .vscroll(true)
             .default_pos(egui::pos2(120.0, 120.0))
             .show(ctx, |ui| self.model_grid(ui));
         self.show_model = open;
