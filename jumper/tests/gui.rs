@@ -563,9 +563,13 @@ fn optimization_mode_runs_the_optimizer_live() {
     let before = h.state().settings.clone();
     click(&mut h, "Use the best jump");
     assert_eq!(h.state().settings, best);
-    // The faint previous run is the jump before it, not the best again.
-    let previous = h.state().previous.as_ref().expect("a previous run");
-    assert_eq!(previous.settings, before);
+    // The faint previous run is the jump before it, not the best again
+    // (when the run found a better jump than its input: under heavy load a
+    // 1 s run may not, and then taking it changes nothing).
+    if best != before {
+        let previous = h.state().previous.as_ref().expect("a previous run");
+        assert_eq!(previous.settings, before);
+    }
     // Taken: the panels follow the editor again, which now holds the best.
     assert!(!h.state().showing_best());
     assert_eq!(h.state().shown_run().unwrap().settings, best);

@@ -25,14 +25,21 @@ impl JumperApp {
     /// The window, when open ("Model" in the control panel).
     pub(crate) fn model_window(&mut self, ctx: &egui::Context) {
         let mut open = self.show_model;
+        // Room for the title bar and the margins.
+        let max_height = (ctx.content_rect().height() - 80.0).max(120.0);
         egui::Window::new("Model parameters")
             .open(&mut open)
             .resizable(false)
-            // Kept on the screen and scrolled when taller than it (a small
-            // window with activation on and a model override).
-            .vscroll(true)
             .default_pos(egui::pos2(120.0, 120.0))
-            .show(ctx, |ui| self.model_grid(ui));
+            .show(ctx, |ui| {
+                // Scrolled when taller than the screen (a small window with
+                // activation on and a model override).
+                egui::ScrollArea::vertical()
+                    .max_height(max_height)
+                    // As tall as the content up to that, not egui's 64 px.
+                    .min_scrolled_height(max_height)
+                    .show(ui, |ui| self.model_grid(ui));
+            });
         self.show_model = open;
     }
 
