@@ -643,6 +643,28 @@ fn loading_a_file_stops_a_running_optimization() {
     assert!(h.query_by_label("Use the best jump").is_none());
 }
 
+/// The budget field starts at the loaded file's `[optimize] budget_seconds`.
+#[test]
+fn the_budget_field_takes_the_files_budget() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("long.toml");
+    let long = Settings {
+        optimize: Some(jumper::optimize::OptimizeSettings {
+            budget_seconds: 90.0,
+            ..Default::default()
+        }),
+        ..Settings::default()
+    };
+    long.save(&path).unwrap();
+    let mut h = harness(JumperApp::new());
+    assert_eq!(h.state().optimization_budget, 30.0);
+    h.state_mut().file_field = path.display().to_string();
+    h.run();
+    h.state_mut().perform(jumper::gui::app::Action::Load);
+    h.run();
+    assert_eq!(h.state().optimization_budget, 90.0);
+}
+
 /// Activation switched off in one file and on again after loading another
 /// starts from that file's table (here the defaults), not the first's.
 #[test]

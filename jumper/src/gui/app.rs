@@ -11,6 +11,7 @@ use eframe::egui::{self, Color32, Key, KeyboardShortcut, Modifiers, Rect, RichTe
 
 use super::sim_bridge::{self, Run};
 use super::undo::History;
+use crate::optimize::OptimizeSettings;
 use crate::settings::Settings;
 
 /// The file name the Save/Load field starts with.
@@ -179,7 +180,6 @@ impl JumperApp {
     pub fn with_settings(settings: Settings) -> Self {
         let mut app = Self {
             baseline: settings.clone(),
-            settings,
             file_field: DEFAULT_FILE.to_string(),
             current_file: None,
             export_field: "jump-report.png".to_string(),
@@ -207,9 +207,10 @@ impl JumperApp {
             screenshot_rx: None,
             optimization_rx: None,
             optimization_stop: None,
-            optimization_budget: 30.0,
+            optimization_budget: budget_of(&settings),
             show_model: false,
             activation_off: None,
+            settings,
         };
         app.resimulate();
         app
@@ -452,6 +453,7 @@ impl JumperApp {
                 // Switching activation on again starts from this file's
                 // (or the default) table, not one stashed from the last.
                 self.activation_off = None;
+                self.optimization_budget = budget_of(&self.settings);
                 self.baseline = self.settings.clone();
                 self.info(format!("Loaded {}", path.display()));
                 self.current_file = Some(path);
@@ -777,6 +779,25 @@ fn split_v(r: Rect, h: f32, gap: f32) -> (Rect, Rect) {
 }
 
 /// A framed panel with a title over `rect`.
+/// The Optimization panel's budget for these settings: their `[optimize]`
+/// `budget_seconds` (30 s without the table), inside the field's range.
+fn budget_of(settings: &Settings) -> f64 {
+    let seconds = settings
+        .optimize
+        .as_ref()
+        .map_or(OptimizeSettings::default().budget_seconds, |o| {
+            o.budget_seconds
+        });
+    if seconds.is_finite() {
+        seconds.clamp(BUDGET_RANGE.0, BUDGET_RANGE.1)
+    } else {
+        BUDGET_RANGE.1
+    }
+}
+
+/// The budget field's range, s.
+pub(crate) const BUDGET_RANGE: (f64, f64) = (1.0, 3600.0);
+
 fn panel(ui: &mut egui::Ui, rect: Rect, title: &str, add: impl FnOnce(&mut egui::Ui)) {
     let visuals = ui.visuals().clone();
     ui.painter().rect(

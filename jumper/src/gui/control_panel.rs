@@ -186,7 +186,7 @@ impl JumperApp {
             ui.add_enabled(
                 !running,
                 DragValue::new(&mut self.optimization_budget)
-                    .range(1.0..=3600.0)
+                    .range(super::app::BUDGET_RANGE.0..=super::app::BUDGET_RANGE.1)
                     .speed(1.0)
                     .max_decimals(0),
             )
