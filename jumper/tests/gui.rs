@@ -560,6 +560,16 @@ fn optimization_mode_runs_the_optimizer_live() {
     let best = *p.best.unwrap();
     h.run();
     assert_eq!(h.state().optimization_run.as_ref().unwrap().settings, best);
+    // The best's report can be exported from this panel too.
+    let dir = tempfile::tempdir().unwrap();
+    let report = dir.path().join("best.png");
+    h.state_mut().export_field = report.display().to_string();
+    h.run();
+    h.get_by_label("Export report PNG").scroll_to_me();
+    h.run();
+    click(&mut h, "Export report PNG");
+    let bytes = std::fs::read(&report).expect("the best's report written");
+    assert_eq!(&bytes[1..4], b"PNG");
     let before = h.state().settings.clone();
     click(&mut h, "Use the best jump");
     assert_eq!(h.state().settings, best);

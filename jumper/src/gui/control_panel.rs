@@ -132,6 +132,12 @@ impl JumperApp {
                 ui.label(RichText::new("* unsaved").color(Color32::from_rgb(230, 150, 40)));
             }
         });
+        self.export_row(ui);
+    }
+
+    /// The report image's file and the export buttons (in Optimization mode
+    /// the report is the best jump's while the panels show it).
+    fn export_row(&mut self, ui: &mut egui::Ui) {
         ui.horizontal(|ui| {
             let label = ui.label("Report image");
             ui.add(egui::TextEdit::singleline(&mut self.export_field).desired_width(150.0))
@@ -256,6 +262,7 @@ impl JumperApp {
                 .weak(),
             );
         }
+        self.export_row(ui);
     }
 
     fn start_optimization(&mut self) {
