@@ -218,16 +218,7 @@ fn curves_locked_in_the_editor_stay_as_they_are_in_the_optimizer() {
         h.query_by_label_contains("unlocked curves (knee, hip)")
             .is_some()
     );
-    h.get_by_label("Budget (s)").set_value_accesskit(2.0);
-    h.run();
-    h.get_by_label("Start optimization").click();
-    h.step();
-    h.step();
-    let start = std::time::Instant::now();
-    while h.state().optimization.running && start.elapsed().as_secs() < 60 {
-        std::thread::sleep(std::time::Duration::from_millis(50));
-        h.step();
-    }
+    optimize_to_the_end(&mut h, 2.0);
     let best = h.state().optimization.best.clone().expect("a best jump");
     assert_eq!(best.controls.toe, base.controls.toe);
     assert_eq!(best.controls.ankle, base.controls.ankle);
@@ -534,6 +525,27 @@ fn start_optimizing(budget: f64) -> Harness<'static, JumperApp> {
     h
 }
 
+/// In Optimization mode already: runs an optimization of `budget` s from
+/// the panel to its end (at most a minute).
+fn optimize_to_the_end(h: &mut Harness<'static, JumperApp>, budget: f64) {
+    h.get_by_label("Budget (s)").set_value_accesskit(budget);
+    h.run();
+    h.get_by_label("Start optimization").click();
+    h.step();
+    h.step();
+    assert!(
+        h.state().optimization.running,
+        "{:?}",
+        h.state().last_message()
+    );
+    let start = std::time::Instant::now();
+    while h.state().optimization.running && start.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        h.step();
+    }
+    assert!(!h.state().optimization.running, "finished within a minute");
+}
+
 #[test]
 fn optimization_mode_runs_the_optimizer_live() {
     let mut h = start_optimizing(1.0);
@@ -562,14 +574,7 @@ fn optimization_mode_runs_the_optimizer_live() {
     assert_eq!(h.state().optimization_run.as_ref().unwrap().settings, best);
     // The best's report can be exported from this panel too.
     let dir = tempfile::tempdir().unwrap();
-    let report = dir.path().join("best.png");
-    h.state_mut().export_field = report.display().to_string();
-    h.run();
-    h.get_by_label("Export report PNG").scroll_to_me();
-    h.run();
-    click(&mut h, "Export report PNG");
-    let bytes = std::fs::read(&report).expect("the best's report written");
-    assert_eq!(&bytes[1..4], b"PNG");
+    export_report_png(&mut h, &dir.path().join("best.png"));
     let before = h.state().settings.clone();
     click(&mut h, "Use the best jump");
     assert_eq!(h.state().settings, best);
@@ -603,23 +608,8 @@ fn optimization_mode_searches_activated_jumps() {
         h.query_by_label_contains("guesses become excitations")
             .is_some()
     );
-    h.get_by_label("Budget (s)").set_value_accesskit(1.0);
-    h.run();
-    h.get_by_label("Start optimization").click();
-    h.step();
-    h.step();
-    assert!(
-        h.state().optimization.running,
-        "{:?}",
-        h.state().last_message()
-    );
-    let start = std::time::Instant::now();
-    while h.state().optimization.running && start.elapsed().as_secs() < 60 {
-        std::thread::sleep(std::time::Duration::from_millis(50));
-        h.step();
-    }
+    optimize_to_the_end(&mut h, 1.0);
     let p = h.state().optimization.clone();
-    assert!(!p.running);
     let best = p.best.expect("a best jump");
     assert!(best.activation.is_some());
     // The activation note above does not push the button out of the panel.
@@ -768,17 +758,22 @@ fn export_report_writes_a_png() {
 #[test]
 fn a_narrow_window_scrolls_to_every_control() {
     let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("report.png");
-    let mut app = JumperApp::new();
-    app.export_field = path.display().to_string();
     let mut h = Harness::builder()
         .with_size(egui::vec2(1200.0, 800.0))
-        .build_ui_state(|ui, app: &mut JumperApp| app.ui(ui), app);
+        .build_ui_state(|ui, app: &mut JumperApp| app.ui(ui), JumperApp::new());
+    h.run();
+    export_report_png(&mut h, &dir.path().join("report.png"));
+}
+
+/// Exports the report image to `path` from the control panel (scrolled to
+/// its export row) and checks that a PNG was written.
+fn export_report_png(h: &mut Harness<'static, JumperApp>, path: &std::path::Path) {
+    h.state_mut().export_field = path.display().to_string();
     h.run();
     h.get_by_label("Export report PNG").scroll_to_me();
     h.run();
-    click(&mut h, "Export report PNG");
-    let bytes = std::fs::read(&path).expect("report written");
+    click(h, "Export report PNG");
+    let bytes = std::fs::read(path).expect("report written");
     assert_eq!(&bytes[1..4], b"PNG");
 }
 

@@ -4,6 +4,8 @@
 //! stop flag, and `jumper optimize` end to end. Budgets are tiny: debug
 //! simulations take tens to hundreds of milliseconds.
 
+mod common;
+
 use std::process::Command;
 use std::sync::atomic::AtomicBool;
 
@@ -520,20 +522,12 @@ fn the_best_file_of_a_knee_and_hip_run_keeps_the_toe_and_ankle_locked() {
     });
     base.save(&input).unwrap();
     let optimize = |from: &std::path::Path, to: &std::path::Path, flag: Option<&str>| {
-        let out = Command::new(env!("CARGO_BIN_EXE_jumper"))
-            .arg("optimize")
-            .args(flag)
-            .arg("--settings")
-            .arg(from)
-            .arg("-o")
-            .arg(to)
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        use std::ffi::OsStr;
+        let mut args = vec![OsStr::new("optimize")];
+        args.extend(flag.map(OsStr::new));
+        args.extend([OsStr::new("--settings"), from.as_os_str()]);
+        args.extend([OsStr::new("-o"), to.as_os_str()]);
+        let out = common::run_ok(args);
         (
             Settings::load(to).unwrap(),
             String::from_utf8(out.stdout).unwrap(),
