@@ -778,7 +778,6 @@ fn split_v(r: Rect, h: f32, gap: f32) -> (Rect, Rect) {
     (top, bottom)
 }
 
-/// A framed panel with a title over `rect`.
 /// The Optimization panel's budget for these settings: their `[optimize]`
 /// `budget_seconds` (30 s without the table), inside the field's range.
 fn budget_of(settings: &Settings) -> f64 {
@@ -798,6 +797,7 @@ fn budget_of(settings: &Settings) -> f64 {
 /// The budget field's range, s.
 pub(crate) const BUDGET_RANGE: (f64, f64) = (1.0, 3600.0);
 
+/// A framed panel with a title over `rect`.
 fn panel(ui: &mut egui::Ui, rect: Rect, title: &str, add: impl FnOnce(&mut egui::Ui)) {
     let visuals = ui.visuals().clone();
     ui.painter().rect(

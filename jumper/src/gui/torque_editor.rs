@@ -159,10 +159,10 @@ impl JumperApp {
         });
     }
 
-    /// The "Lock <curve>" checkbox: a locked curve takes no drags or resets
-    /// here (Initialize, which sets every curve, still does) and stays as it
-    /// is in the optimizer (the settings' `[optimize]`
-    /// `free_curves`, saved with the file). The last free curve cannot be
+    /// The "Lock <curve>" checkbox, which edits the settings' `[optimize]`
+    /// `free_curves` (saved with the file). A locked curve takes no drags
+    /// or resets here (Initialize, which sets every curve, still does) and
+    /// stays as it is in the optimizer. The last free curve cannot be
     /// locked while the pose and duration are fixed: the optimizer would
     /// have nothing to change (the settings loader rejects such a table).
     fn lock_checkbox(&mut self, ui: &mut egui::Ui, j: usize) {
