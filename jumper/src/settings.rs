@@ -329,7 +329,8 @@ impl Settings {
     /// Whether curve `j` (joint order) is locked: left out of the
     /// `[optimize]` table's `free_curves`, so the optimizer leaves it as it
     /// is (the lab's task 9 locks the toe and the ankle) and the simulator's
-    /// editor takes no edits to it. Without the table every curve is free.
+    /// editor takes no drags or resets of it. Without the table every curve
+    /// is free.
     pub fn curve_locked(&self, j: usize) -> bool {
         CURVES.get(j).is_some_and(|name| {
             self.optimize
