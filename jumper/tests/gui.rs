@@ -694,6 +694,12 @@ fn loading_a_file_forgets_the_activation_table_switched_off() {
 fn stop_ends_an_optimization_early_with_its_best() {
     let mut h = start_optimizing(600.0);
     let start = std::time::Instant::now();
+    // While it runs the curves take no edits (the run works on the settings
+    // it started from, and taking its best would replace them).
+    let before = h.state().settings.clone();
+    drag_node(&mut h, KNEE, 5, -60.0);
+    click(&mut h, "Lock toe");
+    assert_eq!(h.state().settings, before, "edited during the run");
     click(&mut h, "Stop optimization");
     while h.state().optimization.running && start.elapsed().as_secs() < 60 {
         std::thread::sleep(std::time::Duration::from_millis(20));

@@ -57,6 +57,9 @@ pub fn nodes_outside(run: &Run, j: usize, nodes: &[[f64; 2]]) -> Vec<[f64; 2]> {
         .collect()
 }
 
+/// Why the editor takes no edits while the optimizer runs.
+const RUNNING_HINT: &str = "The optimizer is running on the settings it started from";
+
 /// Editing state of the torque curves.
 #[derive(Debug, Clone, Default)]
 pub struct EditorState {
@@ -152,9 +155,9 @@ impl JumperApp {
                 t
             ));
             let label = ui.label("Selected node torque (N m)");
-            let locked = self.settings.curve_locked(j);
+            let editable = self.curve_editable(j);
             let value = &mut self.settings.controls.curves_mut()[j][i];
-            ui.add_enabled(!locked, DragValue::new(value).speed(1.0).max_decimals(3))
+            ui.add_enabled(editable, DragValue::new(value).speed(1.0).max_decimals(3))
                 .labelled_by(label.id);
         });
     }
@@ -173,19 +176,32 @@ impl JumperApp {
             .optimize
             .as_ref()
             .is_none_or(|o| o.validate().is_ok());
+        let running = self.optimization.running;
         let response = ui
             .add_enabled(
-                allowed,
+                allowed && !running,
                 egui::Checkbox::new(&mut locked, format!("Lock {name}")),
             )
             .on_hover_text(
                 "A locked curve takes no drags or resets, and the optimizer leaves it as it is \
                  (Initialize still sets every curve to the static torques)",
             )
-            .on_disabled_hover_text("The last free curve: the optimizer needs one to change");
+            .on_disabled_hover_text(if running {
+                RUNNING_HINT
+            } else {
+                "The last free curve: the optimizer needs one to change"
+            });
         if response.changed() {
             self.queue(Action::LockCurve(j, locked));
         }
+    }
+
+    /// Whether curve `j` takes drags and resets: not when locked, and not
+    /// while the optimizer runs (as the model window), since the run works
+    /// on the settings it started from and "Use the best jump" replaces
+    /// them.
+    fn curve_editable(&self, j: usize) -> bool {
+        !self.settings.curve_locked(j) && !self.optimization.running
     }
 
     fn curve(&mut self, ui: &mut egui::Ui, j: usize, size: egui::Vec2) {
@@ -199,7 +215,7 @@ impl JumperApp {
             self.lock_checkbox(ui, j);
             if ui
                 .add_enabled(
-                    !self.settings.curve_locked(j),
+                    self.curve_editable(j),
                     egui::Button::new(format!("Reset {name}")).small(),
                 )
                 .on_hover_text("Set this curve's nodes to the static torque of the pose")
@@ -353,7 +369,7 @@ impl JumperApp {
             )
         });
         if self.editor.dragging.is_none()
-            && !self.settings.curve_locked(j)
+            && self.curve_editable(j)
             && (response.is_pointer_button_down_on() || response.clicked())
             // A quick click (press and release in one frame) has no press origin left.
             && let Some(origin) = origin.or_else(|| response.interact_pointer_pos())
