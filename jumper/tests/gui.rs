@@ -699,7 +699,11 @@ fn stop_ends_an_optimization_early_with_its_best() {
     let before = h.state().settings.clone();
     drag_node(&mut h, KNEE, 5, -60.0);
     click(&mut h, "Lock toe");
+    click(&mut h, "Simulation");
+    click(&mut h, "Ligament");
+    click(&mut h, "Initialize");
     assert_eq!(h.state().settings, before, "edited during the run");
+    click(&mut h, "Optimization");
     click(&mut h, "Stop optimization");
     while h.state().optimization.running && start.elapsed().as_secs() < 60 {
         std::thread::sleep(std::time::Duration::from_millis(20));

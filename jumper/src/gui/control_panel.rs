@@ -21,40 +21,45 @@ impl JumperApp {
             self.optimization_panel(ui);
             return;
         }
-        ui.horizontal(|ui| {
-            ui.label("Passive torques:");
-            ui.checkbox(&mut self.settings.passive.ground, "Ground")
-                .on_hover_text(
-                    "Ground contact torque at the toe: stops the heel going into the floor",
-                );
-            ui.checkbox(&mut self.settings.passive.ligament, "Ligament")
-                .on_hover_text("Ligament torques at ankle, knee and hip: stop hyperextension");
-        });
-        ui.horizontal(|ui| {
-            ui.label("Initial angles (deg):");
-            ui.label(RichText::new("toe 0").weak())
-                .on_hover_text("The toe angle always starts at 0: foot flat on the ground");
-        });
-        ui.horizontal(|ui| {
-            let pose = &mut self.settings.pose;
-            for (name, value) in [
-                ("Ankle angle", &mut pose.ankle),
-                ("Knee angle", &mut pose.knee),
-                ("Hip angle", &mut pose.hip),
-            ] {
-                let label = ui.label(name);
-                ui.add(
-                    DragValue::new(value)
-                        .range(ANGLE_RANGE)
-                        .speed(0.25)
-                        .max_decimals(2)
-                        .suffix("°"),
-                )
-                .labelled_by(label.id)
-                .on_hover_text(format!(
-                    "{name} in degrees, positive in flexion; press Initialize for static torques"
-                ));
-            }
+        // The settings a run started from stay as they are while it runs
+        // (as the torque editor and the model window).
+        let running = self.optimization.running;
+        ui.add_enabled_ui(!running, |ui| {
+            ui.horizontal(|ui| {
+                ui.label("Passive torques:");
+                ui.checkbox(&mut self.settings.passive.ground, "Ground")
+                    .on_hover_text(
+                        "Ground contact torque at the toe: stops the heel going into the floor",
+                    );
+                ui.checkbox(&mut self.settings.passive.ligament, "Ligament")
+                    .on_hover_text("Ligament torques at ankle, knee and hip: stop hyperextension");
+            });
+            ui.horizontal(|ui| {
+                ui.label("Initial angles (deg):");
+                ui.label(RichText::new("toe 0").weak())
+                    .on_hover_text("The toe angle always starts at 0: foot flat on the ground");
+            });
+            ui.horizontal(|ui| {
+                let pose = &mut self.settings.pose;
+                for (name, value) in [
+                    ("Ankle angle", &mut pose.ankle),
+                    ("Knee angle", &mut pose.knee),
+                    ("Hip angle", &mut pose.hip),
+                ] {
+                    let label = ui.label(name);
+                    ui.add(
+                        DragValue::new(value)
+                            .range(ANGLE_RANGE)
+                            .speed(0.25)
+                            .max_decimals(2)
+                            .suffix("°"),
+                    )
+                    .labelled_by(label.id)
+                    .on_hover_text(format!(
+                        "{name} in degrees, positive in flexion; press Initialize for static torques"
+                    ));
+                }
+            });
         });
         if let Some(run) = &self.run
             && run.settings.pose != self.settings.pose
@@ -87,8 +92,12 @@ impl JumperApp {
                 ),
             ];
             for (text, action, hint) in buttons {
+                let enabled = !(running && action == Action::Initialize);
                 if ui
-                    .add(egui::Button::new(text).min_size(egui::vec2(70.0, 24.0)))
+                    .add_enabled(
+                        enabled,
+                        egui::Button::new(text).min_size(egui::vec2(70.0, 24.0)),
+                    )
                     .on_hover_text(hint)
                     .clicked()
                 {
