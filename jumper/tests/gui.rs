@@ -342,10 +342,22 @@ fn pose_angles_are_labelled_and_initialize_uses_them() {
     h.get_by_label("Knee angle").set_value_accesskit(60.0);
     h.run();
     assert_eq!(h.state().settings.pose.knee, 60.0);
+    const HINT: &str = jumper::gui::control_panel::STALE_HOLD_HINT;
+    assert!(h.query_by_label(HINT).is_some(), "the pose changed");
     click(&mut h, "Initialize");
     let fnorm = report_value(&h, "Final normal force");
     let bw = h.state().run.as_ref().unwrap().summary.body_weight;
     assert!((fnorm - bw).abs() < 0.5, "static at the new pose: {fnorm}");
+    assert!(h.query_by_label(HINT).is_none(), "initialized");
+    // The ligaments act at this pose: the hold is stale again.
+    click(&mut h, "Ligament");
+    assert!(
+        h.query_by_label(HINT).is_some(),
+        "the passive torques changed"
+    );
+    // A curve that is not constant is no hold, and gets no hint.
+    drag_node(&mut h, KNEE, 5, -60.0);
+    assert!(h.query_by_label(HINT).is_none(), "not a static hold");
 }
 
 /// The model window edits the settings' `[model]` table: the simulation

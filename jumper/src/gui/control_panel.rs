@@ -6,6 +6,9 @@ use eframe::egui::{self, Color32, DragValue, RichText};
 use super::app::{Action, JumperApp, Mode};
 use crate::settings::CURVES;
 
+/// Shown when the constant curves no longer hold the pose still.
+pub const STALE_HOLD_HINT: &str = "no longer held still: press Initialize";
+
 /// Allowed initial angles (deg): generous, the model decides what is sensible.
 const ANGLE_RANGE: std::ops::RangeInclusive<f64> = -90.0..=180.0;
 
@@ -38,6 +41,16 @@ impl JumperApp {
                 ui.label("Initial angles (deg):");
                 ui.label(RichText::new("toe 0").weak())
                     .on_hover_text("The toe angle always starts at 0: foot flat on the ground");
+                // On this row, not a row of its own: the panel has no room.
+                if super::sim_bridge::static_hold_is_stale(&self.settings) {
+                    ui.label(
+                        RichText::new(STALE_HOLD_HINT).color(Color32::from_rgb(230, 150, 40)),
+                    )
+                    .on_hover_text(
+                        "Every curve is constant, but not at the static torques of this pose, \
+                         these passive torques and this body: the jumper does not start at rest",
+                    );
+                }
             });
             ui.horizontal(|ui| {
                 let pose = &mut self.settings.pose;
@@ -61,11 +74,7 @@ impl JumperApp {
                 }
             });
         });
-        if let Some(run) = &self.run
-            && run.settings.pose != self.settings.pose
-        {
-            ui.label(RichText::new("Pose changed: press Initialize for static torques").weak());
-        }
+
         ui.horizontal_wrapped(|ui| {
             let buttons = [
                 (

@@ -103,6 +103,28 @@ pub fn initialize(settings: &Settings) -> Result<Settings, String> {
     crate::statics::initialize(&settings.model(), settings).map_err(|e| e.to_string())
 }
 
+/// Whether the curves are a static hold (every curve constant, as
+/// Initialize writes them) of something other than these settings: after a
+/// change of pose, passive torques or body the jumper no longer starts at
+/// rest, and Initialize would fix it. Within [`STALE_HOLD_NM`], so a file
+/// whose static torques are rounded to 0.1 N m still counts as holding.
+pub fn static_hold_is_stale(settings: &Settings) -> bool {
+    let curves = settings.controls.curves();
+    if !curves.iter().all(|c| c.iter().all(|&v| v == c[0])) {
+        return false;
+    }
+    initialize(settings).is_ok_and(|s| {
+        s.controls
+            .curves()
+            .iter()
+            .zip(curves)
+            .any(|(held, now)| (held[0] - now[0]).abs() > STALE_HOLD_NM)
+    })
+}
+
+/// Tolerance of [`static_hold_is_stale`], N m.
+const STALE_HOLD_NM: f64 = 0.05;
+
 /// Simulates `settings` (with their model) and builds the plot data.
 pub fn simulate(settings: &Settings) -> Result<Run, String> {
     let d = settings.controls.duration;
