@@ -106,7 +106,7 @@ pub fn initialize(settings: &Settings) -> Result<Settings, String> {
 /// Whether the curves are a static hold (every curve constant, as
 /// Initialize writes them) of something other than these settings: after a
 /// change of pose, passive torques or body the jumper no longer starts at
-/// rest, and Initialize would fix it. Within [`STALE_HOLD_NM`], so a file
+/// rest, and Initialize would fix it. Within `STALE_HOLD_NM`, so a file
 /// whose static torques are rounded to 0.1 N m still counts as holding.
 pub fn static_hold_is_stale(settings: &Settings) -> bool {
     let curves = settings.controls.curves();
