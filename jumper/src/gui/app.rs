@@ -788,14 +788,14 @@ fn budget_of(settings: &Settings) -> f64 {
             o.budget_seconds
         });
     if seconds.is_finite() {
-        seconds.clamp(BUDGET_RANGE.0, BUDGET_RANGE.1)
+        seconds.clamp(*BUDGET_RANGE.start(), *BUDGET_RANGE.end())
     } else {
-        BUDGET_RANGE.1
+        *BUDGET_RANGE.end()
     }
 }
 
 /// The budget field's range, s.
-pub(crate) const BUDGET_RANGE: (f64, f64) = (1.0, 3600.0);
+pub(crate) const BUDGET_RANGE: std::ops::RangeInclusive<f64> = 1.0..=3600.0;
 
 /// A framed panel with a title over `rect`.
 fn panel(ui: &mut egui::Ui, rect: Rect, title: &str, add: impl FnOnce(&mut egui::Ui)) {

@@ -42,7 +42,9 @@ impl JumperApp {
                 ui.label(RichText::new("toe 0").weak())
                     .on_hover_text("The toe angle always starts at 0: foot flat on the ground");
                 // On this row, not a row of its own: the panel has no room.
-                if super::sim_bridge::static_hold_is_stale(&self.settings) {
+                // The run is re-simulated at every edit, so its flag is
+                // these settings'.
+                if self.run.as_ref().is_some_and(|r| r.stale_hold) {
                     ui.label(
                         RichText::new(STALE_HOLD_HINT).color(Color32::from_rgb(230, 150, 40)),
                     )
@@ -74,7 +76,6 @@ impl JumperApp {
                 }
             });
         });
-
         ui.horizontal_wrapped(|ui| {
             let buttons = [
                 (
@@ -210,7 +211,7 @@ impl JumperApp {
             ui.add_enabled(
                 !running,
                 DragValue::new(&mut self.optimization_budget)
-                    .range(super::app::BUDGET_RANGE.0..=super::app::BUDGET_RANGE.1)
+                    .range(super::app::BUDGET_RANGE)
                     .speed(1.0)
                     .max_decimals(0),
             )

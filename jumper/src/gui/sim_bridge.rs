@@ -80,6 +80,9 @@ pub struct Run {
     pub plots: PlotData,
     /// Wall time of the simulation call.
     pub elapsed: Duration,
+    /// [`static_hold_is_stale`] of the settings, once per simulation rather
+    /// than in every frame.
+    pub stale_hold: bool,
 }
 
 impl Run {
@@ -199,6 +202,7 @@ fn build_run(settings: Settings, result: SimResult, elapsed: Duration) -> Run {
         com.push(s.com);
     }
     Run {
+        stale_hold: static_hold_is_stale(&settings),
         settings,
         t,
         q,
