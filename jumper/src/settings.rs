@@ -343,7 +343,6 @@ impl Settings {
     /// table's `free_curves` rewritten in joint order, the table created if
     /// there is none and dropped when it is left holding only defaults.
     pub fn with_curve_locked(&self, j: usize, locked: bool) -> Settings {
-        let mut s = self.clone();
         let free = CURVES
             .iter()
             .enumerate()
@@ -356,7 +355,22 @@ impl Settings {
             })
             .map(|(_, name)| name.to_string())
             .collect();
-        s.optimize.get_or_insert_with(Default::default).free_curves = free;
+        self.with_optimize(|o| o.free_curves = free)
+    }
+
+    /// These settings with the optimizer's wall-time budget `seconds` (the
+    /// `[optimize]` table's `budget_seconds`; the table created or dropped
+    /// as by [`Settings::with_curve_locked`]).
+    pub fn with_budget_seconds(&self, seconds: f64) -> Settings {
+        self.with_optimize(|o| o.budget_seconds = seconds)
+    }
+
+    /// These settings with `edit` applied to their `[optimize]` table: the
+    /// defaults when there is none, and no table when the edit leaves only
+    /// defaults (so a file without one stays without one).
+    fn with_optimize(&self, edit: impl FnOnce(&mut OptimizeSettings)) -> Settings {
+        let mut s = self.clone();
+        edit(s.optimize.get_or_insert_with(Default::default));
         if s.optimize.as_ref() == Some(&OptimizeSettings::default()) {
             s.optimize = None;
         }
@@ -1620,5 +1634,23 @@ hip   = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10.5]
         assert_eq!(o.budget_seconds, 5.0);
         // No such curve: nothing is locked.
         assert!(!task9.curve_locked(4));
+    }
+
+    #[test]
+    fn a_budget_is_kept_in_the_optimize_table_with_its_other_keys() {
+        let plain = Settings::default();
+        let long = plain.with_budget_seconds(90.0);
+        let table = long.optimize.as_ref().expect("a table is made");
+        assert_eq!(table.budget_seconds, 90.0);
+        let back = Settings::from_toml_str(&long.to_toml_string(), "long.toml").unwrap();
+        assert_eq!(back, long);
+        // With a lock, then the default budget again: only the lock stays.
+        let default_budget = OptimizeSettings::default().budget_seconds;
+        let both = long.with_curve_locked(0, true);
+        let locked = both.with_budget_seconds(default_budget);
+        assert!(locked.curve_locked(0));
+        assert_eq!(locked, plain.with_curve_locked(0, true));
+        // Nothing but the default budget: no table.
+        assert_eq!(long.with_budget_seconds(default_budget), plain);
     }
 }

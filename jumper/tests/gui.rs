@@ -529,7 +529,7 @@ fn start_optimizing(budget: f64) -> Harness<'static, JumperApp> {
     click(&mut h, "Optimization");
     h.get_by_label("Budget (s)").set_value_accesskit(budget);
     h.run();
-    assert_eq!(h.state().optimization_budget, budget);
+    assert_eq!(h.state().optimization_budget(), budget);
     h.get_by_label("Start optimization").click();
     h.step();
     h.step();
@@ -669,12 +669,26 @@ fn the_budget_field_takes_the_files_budget() {
     };
     long.save(&path).unwrap();
     let mut h = harness(JumperApp::new());
-    assert_eq!(h.state().optimization_budget, 30.0);
+    assert_eq!(h.state().optimization_budget(), 30.0);
     h.state_mut().file_field = path.display().to_string();
     h.run();
     h.state_mut().perform(jumper::gui::app::Action::Load);
     h.run();
-    assert_eq!(h.state().optimization_budget, 90.0);
+    assert_eq!(h.state().optimization_budget(), 90.0);
+    // The field edits the settings: typed, the budget is saved with the
+    // file, and it can be undone.
+    click(&mut h, "Optimization");
+    h.get_by_label("Budget (s)").set_value_accesskit(45.0);
+    h.run();
+    assert!(h.state().is_dirty());
+    let again = dir.path().join("again.toml");
+    h.state_mut().file_field = again.display().to_string();
+    h.state_mut().perform(jumper::gui::app::Action::Save);
+    h.run();
+    let saved = Settings::load(&again).unwrap();
+    assert_eq!(saved.optimize.unwrap().budget_seconds, 45.0);
+    click(&mut h, "Undo");
+    assert_eq!(h.state().optimization_budget(), 90.0);
 }
 
 /// Activation switched off in one file and on again after loading another
@@ -716,6 +730,15 @@ fn stop_ends_an_optimization_early_with_its_best() {
     click(&mut h, "Initialize");
     assert_eq!(h.state().settings, before, "edited during the run");
     click(&mut h, "Optimization");
+    // Nor does Undo change them, by button or key, though the budget
+    // typed before Start is an edit to undo.
+    assert!(h.state().history.can_undo(), "the budget is an edit");
+    assert!(h.get_by_label("Undo").accesskit_node().is_disabled());
+    h.get_by_label("Undo").click();
+    h.run();
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.run();
+    assert_eq!(h.state().settings, before, "undone during the run");
     click(&mut h, "Stop optimization");
     while h.state().optimization.running && start.elapsed().as_secs() < 60 {
         std::thread::sleep(std::time::Duration::from_millis(20));
@@ -729,6 +752,29 @@ fn stop_ends_an_optimization_early_with_its_best() {
     );
     assert!(p.message.contains("stopped"), "{}", p.message);
     assert!(p.best.is_some(), "the best so far is kept");
+    // The best so far can be saved from this panel, and the editor keeps
+    // its own settings; not over the editor's own file.
+    let dir = tempfile::tempdir().unwrap();
+    let own = dir.path().join("mine.toml");
+    h.state_mut().file_field = own.display().to_string();
+    h.state_mut().perform(jumper::gui::app::Action::Save);
+    h.run();
+    let best_file = dir.path().join("mine-best.toml");
+    assert_eq!(h.state().best_field, best_file.display().to_string());
+    click(&mut h, "Save the best jump");
+    assert_eq!(Settings::load(&best_file).unwrap(), *p.best.unwrap());
+    assert_eq!(h.state().settings, before);
+    h.state_mut().best_field = own.display().to_string();
+    click(&mut h, "Save the best jump");
+    assert_eq!(h.state().last_message().unwrap().level, Level::Error);
+    assert_eq!(
+        Settings::load(&own).unwrap(),
+        before,
+        "the editor's file kept"
+    );
+    // After the run, Undo works again: the budget goes back to the default.
+    click(&mut h, "Undo");
+    assert_eq!(h.state().optimization_budget(), 30.0);
 }
 
 #[test]

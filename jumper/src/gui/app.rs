@@ -17,6 +17,10 @@ use crate::settings::Settings;
 /// The file name the Save/Load field starts with.
 pub const DEFAULT_FILE: &str = "jumper-settings.toml";
 
+/// The file name the Optimization panel's "Save the best jump" field
+/// starts with (then `<settings file>-best.toml`, [`best_file_for`]).
+pub const DEFAULT_BEST_FILE: &str = "jumper-settings-best.toml";
+
 /// Simulation or Optimization (the lab's mode selector).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Mode {
@@ -86,6 +90,9 @@ pub enum Action {
     LockCurve(usize, bool),
     /// Replace the settings with the optimizer's best (undoable).
     UseBest,
+    /// Write the optimizer's best to the best-file field's path; the
+    /// editor keeps its settings (`jumper optimize -o BEST.toml`).
+    SaveBest,
     PinRun,
     UnpinRun,
     ExportReport,
@@ -115,6 +122,8 @@ pub struct JumperApp {
     pub current_file: Option<PathBuf>,
     /// The report-image field.
     pub export_field: String,
+    /// The Optimization panel's "Save the best jump" file field.
+    pub best_field: String,
     pub mode: Mode,
     /// Initialize from the loaded file instead of static torques.
     pub init_from_file: bool,
@@ -148,8 +157,6 @@ pub struct JumperApp {
     optimization_rx: Option<mpsc::Receiver<OptimizationProgress>>,
     /// Stop flag of the optimizer started from the panel.
     pub(crate) optimization_stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
-    /// Wall-time budget of an optimization started from the panel (s).
-    pub optimization_budget: f64,
     /// The model window is open.
     pub show_model: bool,
     /// The `[activation]` table last switched off in the model window.
@@ -183,6 +190,7 @@ impl JumperApp {
             file_field: DEFAULT_FILE.to_string(),
             current_file: None,
             export_field: "jump-report.png".to_string(),
+            best_field: DEFAULT_BEST_FILE.to_string(),
             mode: Mode::Simulation,
             init_from_file: false,
             optimization: OptimizationProgress::default(),
@@ -207,7 +215,6 @@ impl JumperApp {
             screenshot_rx: None,
             optimization_rx: None,
             optimization_stop: None,
-            optimization_budget: budget_of(&settings),
             show_model: false,
             activation_off: None,
             settings,
@@ -225,6 +232,13 @@ impl JumperApp {
         app.history = History::default();
         app.previous = None;
         app
+    }
+
+    /// Wall-time budget of an optimization started from the panel (s): the
+    /// settings' `[optimize] budget_seconds`, which the panel's field edits
+    /// (undoable, saved with the file), inside the field's range.
+    pub fn optimization_budget(&self) -> f64 {
+        budget_of(&self.settings)
     }
 
     /// True when the settings differ from the last saved or loaded ones.
@@ -361,6 +375,10 @@ impl JumperApp {
                     QuitState::Quit
                 };
             }
+            // The settings a run started from stay as they are while it
+            // runs (as every editing widget): "Use the best jump" would
+            // replace an undone state anyway.
+            Action::Undo | Action::Redo if self.optimization.running => {}
             Action::Undo => {
                 if let Some(s) = self.history.undo(&self.settings) {
                     self.settings = s;
@@ -375,6 +393,7 @@ impl JumperApp {
             }
             Action::ResetCurve(j) => self.reset_curve(j),
             Action::UseBest => self.use_best(),
+            Action::SaveBest => self.save_best(),
             Action::LockCurve(j, locked) => {
                 self.apply_edit(self.settings.with_curve_locked(j, locked))
             }
@@ -403,6 +422,45 @@ impl JumperApp {
         // stays offered, so it can be taken again after an undo.
         self.optimization_run = None;
         self.info("Settings replaced by the optimizer's best jump.");
+    }
+
+    /// "Save the best jump": the optimizer's best so far (during a run
+    /// too) to the best-file field's path, atomically. Never over the
+    /// editor's own file: that would leave the editor's settings unsaved
+    /// under a name that no longer holds them.
+    fn save_best(&mut self) {
+        let Some(best) = self.optimization.best.clone() else {
+            self.error("Save the best jump: no best jump yet.");
+            return;
+        };
+        let f = self.best_field.trim();
+        if f.is_empty() {
+            self.error("Save the best jump: type a file name into its field first.");
+            return;
+        }
+        let path = PathBuf::from(f);
+        if self
+            .current_file
+            .as_deref()
+            .is_some_and(|c| same_file(c, &path))
+        {
+            self.error(format!(
+                "Save the best jump: {} holds the editor's settings; pick another name, \
+                 or take the best with \"Use the best jump\" and Save.",
+                path.display()
+            ));
+            return;
+        }
+        match best.save(&path) {
+            Ok(()) => self.info(format!(
+                "Saved the best jump ({}) to {}; the editor keeps its settings.",
+                self.optimization
+                    .best_height
+                    .map_or_else(|| "height unknown".to_string(), |h| format!("{h:.3} m")),
+                path.display()
+            )),
+            Err(e) => self.error(format!("Save the best jump failed: {e}")),
+        }
     }
 
     fn reset_curve(&mut self, j: usize) {
@@ -434,6 +492,7 @@ impl JumperApp {
             Ok(()) => {
                 self.baseline = self.settings.clone();
                 self.info(format!("Saved {}", path.display()));
+                self.best_field = best_file_for(&path);
                 self.current_file = Some(path);
             }
             Err(e) => self.error(format!("Save failed: {e}")),
@@ -453,9 +512,9 @@ impl JumperApp {
                 // Switching activation on again starts from this file's
                 // (or the default) table, not one stashed from the last.
                 self.activation_off = None;
-                self.optimization_budget = budget_of(&self.settings);
                 self.baseline = self.settings.clone();
                 self.info(format!("Loaded {}", path.display()));
+                self.best_field = best_file_for(&path);
                 self.current_file = Some(path);
             }
             Err(e) => self.error(format!("Load failed (current work kept): {e}")),
@@ -572,16 +631,27 @@ impl JumperApp {
                 ui.label(RichText::new("saved").weak());
             }
             ui.separator();
+            let idle = !self.optimization.running;
             if ui
-                .add_enabled(self.history.can_undo(), egui::Button::new("Undo"))
+                .add_enabled(idle && self.history.can_undo(), egui::Button::new("Undo"))
                 .on_hover_text("Undo the last edit (Ctrl+Z)")
+                .on_disabled_hover_text(if idle {
+                    "Nothing to undo"
+                } else {
+                    NO_EDITS_WHILE_RUNNING
+                })
                 .clicked()
             {
                 self.queue(Action::Undo);
             }
             if ui
-                .add_enabled(self.history.can_redo(), egui::Button::new("Redo"))
+                .add_enabled(idle && self.history.can_redo(), egui::Button::new("Redo"))
                 .on_hover_text("Redo (Ctrl+Shift+Z)")
+                .on_disabled_hover_text(if idle {
+                    "Nothing to redo"
+                } else {
+                    NO_EDITS_WHILE_RUNNING
+                })
                 .clicked()
             {
                 self.queue(Action::Redo);
@@ -780,7 +850,7 @@ fn split_v(r: Rect, h: f32, gap: f32) -> (Rect, Rect) {
 
 /// The Optimization panel's budget for these settings: their `[optimize]`
 /// `budget_seconds` (30 s without the table), inside the field's range.
-fn budget_of(settings: &Settings) -> f64 {
+pub(crate) fn budget_of(settings: &Settings) -> f64 {
     let seconds = settings
         .optimize
         .as_ref()
@@ -793,6 +863,32 @@ fn budget_of(settings: &Settings) -> f64 {
         *BUDGET_RANGE.end()
     }
 }
+
+/// The best-file field's name for a settings file: `task9.toml` ->
+/// `task9-best.toml`, in the same folder.
+pub fn best_file_for(settings_file: &Path) -> String {
+    let stem = settings_file
+        .file_stem()
+        .map_or_else(|| "jumper-settings".into(), |s| s.to_string_lossy());
+    settings_file
+        .with_file_name(format!("{stem}-best.toml"))
+        .display()
+        .to_string()
+}
+
+/// True when `a` and `b` name the same file (the same path, or one that
+/// resolves to it).
+fn same_file(a: &Path, b: &Path) -> bool {
+    a == b
+        || matches!(
+            (std::fs::canonicalize(a), std::fs::canonicalize(b)),
+            (Ok(x), Ok(y)) if x == y
+        )
+}
+
+/// Why Undo and Redo are off during a run.
+const NO_EDITS_WHILE_RUNNING: &str =
+    "The optimizer is running: it works on the settings it started from";
 
 /// The budget field's range, s.
 pub(crate) const BUDGET_RANGE: std::ops::RangeInclusive<f64> = 1.0..=3600.0;

@@ -208,14 +208,24 @@ impl JumperApp {
         let running = self.optimization.running;
         ui.horizontal(|ui| {
             let label = ui.label("Budget (s)");
+            // A settings edit, as the locks are: undoable and saved with
+            // the file. Written back only when dragged or typed, so a
+            // file's budget outside the field's range is not changed by
+            // being shown.
+            let shown = self.optimization_budget();
+            let mut budget = shown;
             ui.add_enabled(
                 !running,
-                DragValue::new(&mut self.optimization_budget)
+                DragValue::new(&mut budget)
                     .range(super::app::BUDGET_RANGE)
                     .speed(1.0)
                     .max_decimals(0),
             )
-            .labelled_by(label.id);
+            .labelled_by(label.id)
+            .on_hover_text("Wall-time budget of the search ([optimize] budget_seconds)");
+            if budget != shown {
+                self.settings = self.settings.with_budget_seconds(budget);
+            }
             if running {
                 if ui.button("Stop optimization").clicked()
                     && let Some(stop) = &self.optimization_stop
@@ -272,6 +282,25 @@ impl JumperApp {
             };
             ui.label(RichText::new(format!("{}{feasible}", p.message)).weak());
         }
+        ui.horizontal(|ui| {
+            let label = ui.label("Best jump file");
+            ui.add(egui::TextEdit::singleline(&mut self.best_field).desired_width(190.0))
+                .labelled_by(label.id);
+            if ui
+                .add_enabled(
+                    self.optimization.best.is_some(),
+                    egui::Button::new("Save the best jump"),
+                )
+                .on_hover_text(
+                    "Write the best jump so far to this file (atomic); the editor keeps its \
+                     settings",
+                )
+                .on_disabled_hover_text("No best jump yet: start an optimization")
+                .clicked()
+            {
+                self.queue(Action::SaveBest);
+            }
+        });
         if self.showing_best() {
             ui.label(
                 RichText::new(
@@ -285,7 +314,7 @@ impl JumperApp {
     }
 
     fn start_optimization(&mut self) {
-        match super::optimize_bridge::start(&self.settings, self.optimization_budget) {
+        match super::optimize_bridge::start(&self.settings, self.optimization_budget()) {
             Ok(run) => {
                 self.optimization = Default::default();
                 self.optimization_run = None;
