@@ -215,7 +215,7 @@ fn curves_locked_in_the_editor_stay_as_they_are_in_the_optimizer() {
 
     click(&mut h, "Optimization");
     assert!(
-        h.query_by_label_contains("unlocked curves (knee, hip)")
+        h.query_by_label_contains("nodes of knee, hip (toe, ankle locked)")
             .is_some()
     );
     optimize_to_the_end(&mut h, 2.0);

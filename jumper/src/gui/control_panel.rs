@@ -4,7 +4,6 @@
 use eframe::egui::{self, Color32, DragValue, RichText};
 
 use super::app::{Action, JumperApp, Mode};
-use crate::settings::CURVES;
 
 /// Shown when the constant curves no longer hold the pose still.
 pub const STALE_HOLD_HINT: &str = "no longer held still: press Initialize";
@@ -181,19 +180,15 @@ impl JumperApp {
     }
 
     fn optimization_panel(&mut self, ui: &mut egui::Ui) {
-        let free: Vec<&str> = (0..CURVES.len())
-            .filter(|&j| !self.settings.curve_locked(j))
-            .map(|j| CURVES[j])
-            .collect();
+        let curves = self
+            .settings
+            .optimize
+            .clone()
+            .unwrap_or_default()
+            .describe_free_curves();
         ui.label(format!(
-            "Searches the nodes of the unlocked curves ({}) for the highest jump with \
-             F_N >= 0, no hyperextension, torques inside their envelopes and forces near \
-             zero at the end.",
-            if free.is_empty() {
-                "none".to_string()
-            } else {
-                free.join(", ")
-            }
+            "Searches the nodes of {curves} for the highest jump with F_N >= 0, no \
+             hyperextension, torques inside their envelopes and forces near zero at the end."
         ));
         if self.settings.activation.is_some() {
             ui.label(

@@ -272,26 +272,6 @@ pub fn run_optimize(args: &OptimizeArgs) -> ExitCode {
     }
 }
 
-/// The free curves, and the locked ones if any: `knee, hip (toe, ankle
-/// locked)`.
-fn free_curves_line(config: &OptimizeSettings) -> String {
-    let locked: Vec<&str> = config
-        .locked_curves()
-        .into_iter()
-        .map(|j| crate::settings::CURVES[j])
-        .collect();
-    let free = if config.free_curves.is_empty() {
-        "none".to_string()
-    } else {
-        config.free_curves.join(", ")
-    };
-    if locked.is_empty() {
-        free
-    } else {
-        format!("{free} ({} locked)", locked.join(", "))
-    }
-}
-
 fn text_report(output: &Path, config: &OptimizeSettings, r: &OptimizeResult) -> String {
     let a = &r.best.assessment;
     let v = &a.violations;
@@ -303,7 +283,7 @@ fn text_report(output: &Path, config: &OptimizeSettings, r: &OptimizeResult) -> 
     ));
     t.push_str(&format!(
         "free curves          {}\n",
-        free_curves_line(config)
+        config.describe_free_curves()
     ));
     // The body optimized for, when it is not the model file's, and its
     // activation dynamics.

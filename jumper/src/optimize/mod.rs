@@ -254,6 +254,26 @@ impl fmt::Display for InvalidOptimizeSetting {
 impl std::error::Error for InvalidOptimizeSetting {}
 
 impl OptimizeSettings {
+    /// The free curves, and the locked ones if any: `knee, hip (toe, ankle
+    /// locked)` (the command line's report, the GUI's Optimization panel).
+    pub fn describe_free_curves(&self) -> String {
+        let locked: Vec<&str> = self
+            .locked_curves()
+            .into_iter()
+            .map(|j| CURVES[j])
+            .collect();
+        let free = if self.free_curves.is_empty() {
+            "none".to_string()
+        } else {
+            self.free_curves.join(", ")
+        };
+        if locked.is_empty() {
+            free
+        } else {
+            format!("{free} ({} locked)", locked.join(", "))
+        }
+    }
+
     /// One line for reports: the method and what it runs on (under
     /// activation dynamics, what the optimizer made of the table: no
     /// multiple shooting, the difference step raised to
