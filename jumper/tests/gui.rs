@@ -178,7 +178,12 @@ fn curves_locked_in_the_editor_stay_as_they_are_in_the_optimizer() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("task9.toml");
     let mut h = harness(JumperApp::new());
+    // With the ligaments: without passive torques task 9 has no feasible
+    // jump, and the best a run finds may be its input.
+    click(&mut h, "Ligament");
+    click(&mut h, "Initialize");
     let base = h.state().settings.clone();
+    assert!(base.passive.ligament);
     let locks = |h: &Harness<'_, JumperApp>| -> Vec<bool> {
         (0..4).map(|j| h.state().settings.curve_locked(j)).collect()
     };
@@ -218,10 +223,21 @@ fn curves_locked_in_the_editor_stay_as_they_are_in_the_optimizer() {
         h.query_by_label_contains("nodes of knee, hip (toe, ankle locked)")
             .is_some()
     );
-    optimize_to_the_end(&mut h, 2.0);
+    // An evaluation budget, so that the run does the same work however
+    // loaded the machine is (a 2 s budget could end before its first
+    // candidate; 1000 evaluations take about 14 s on a loaded machine).
+    if let Some(o) = h.state_mut().settings.optimize.as_mut() {
+        o.max_evaluations = 1000;
+    }
+    optimize_to_the_end(&mut h, 60.0);
     let best = h.state().optimization.best.clone().expect("a best jump");
     assert_eq!(best.controls.toe, base.controls.toe);
     assert_eq!(best.controls.ankle, base.controls.ankle);
+    assert!(
+        best.controls.knee != base.controls.knee || best.controls.hip != base.controls.hip,
+        "the free curves were searched: {:?}",
+        h.state().optimization.message
+    );
 }
 
 #[test]
@@ -525,7 +541,13 @@ fn quit_with_unsaved_changes_asks_first() {
 /// The default app in Optimization mode, an optimization with this budget
 /// (s) started from the panel.
 fn start_optimizing(budget: f64) -> Harness<'static, JumperApp> {
-    let mut h = harness(JumperApp::new());
+    start_optimizing_app(JumperApp::new(), budget)
+}
+
+/// `app` in Optimization mode, an optimization with this budget (s)
+/// started from the panel.
+fn start_optimizing_app(app: JumperApp, budget: f64) -> Harness<'static, JumperApp> {
+    let mut h = harness(app);
     click(&mut h, "Optimization");
     h.get_by_label("Budget (s)").set_value_accesskit(budget);
     h.run();
@@ -551,20 +573,31 @@ fn optimize_to_the_end(h: &mut Harness<'static, JumperApp>, budget: f64) {
         h.state().last_message()
     );
     let start = std::time::Instant::now();
-    while h.state().optimization.running && start.elapsed().as_secs() < 60 {
+    while h.state().optimization.running && start.elapsed().as_secs() < 180 {
         std::thread::sleep(std::time::Duration::from_millis(50));
         h.step();
     }
-    assert!(!h.state().optimization.running, "finished within a minute");
+    assert!(
+        !h.state().optimization.running,
+        "finished within three minutes"
+    );
 }
 
 #[test]
 fn optimization_mode_runs_the_optimizer_live() {
-    let mut h = start_optimizing(1.0);
+    // An evaluation budget: the same work however loaded the machine is
+    // (300 evaluations find a feasible jump 0.25 m high, far above the
+    // static squat it starts from).
+    let mut app = JumperApp::new();
+    app.settings.optimize = Some(jumper::optimize::OptimizeSettings {
+        max_evaluations: 300,
+        ..Default::default()
+    });
+    let mut h = start_optimizing_app(app, 120.0);
     assert!(h.query_by_label("Stop optimization").is_some());
     let start = std::time::Instant::now();
     let mut live = false;
-    while h.state().optimization.running && start.elapsed().as_secs() < 60 {
+    while h.state().optimization.running && start.elapsed().as_secs() < 180 {
         std::thread::sleep(std::time::Duration::from_millis(50));
         h.step();
         // While it runs, the panels show the last best it sent, simulated.
@@ -590,13 +623,10 @@ fn optimization_mode_runs_the_optimizer_live() {
     let before = h.state().settings.clone();
     click(&mut h, "Use the best jump");
     assert_eq!(h.state().settings, best);
-    // The faint previous run is the jump before it, not the best again
-    // (when the run found a better jump than its input: under heavy load a
-    // 1 s run may not, and then taking it changes nothing).
-    if best != before {
-        let previous = h.state().previous.as_ref().expect("a previous run");
-        assert_eq!(previous.settings, before);
-    }
+    // The faint previous run is the jump before it, not the best again.
+    assert_ne!(best, before, "the run found a better jump than its input");
+    let previous = h.state().previous.as_ref().expect("a previous run");
+    assert_eq!(previous.settings, before);
     // Taken: the panels follow the editor again, which now holds the best.
     assert!(!h.state().showing_best());
     assert_eq!(h.state().shown_run().unwrap().settings, best);
