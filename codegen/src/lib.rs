@@ -12,12 +12,14 @@ pub mod emit;
 pub mod expr;
 pub mod kane;
 pub mod kinematics;
+pub mod requirements;
 
 use std::path::Path;
 use std::time::{Duration, Instant};
 
 pub use cse::OpCounts;
 pub use emit::Report;
+pub use requirements::Requirements;
 
 /// The generated source of one model, with its operation counts and the time
 /// the derivation took.
@@ -67,9 +69,28 @@ pub fn generate_file(model_path: &Path) -> Result<Generated, String> {
 /// Cargo to rerun when the model file changes. On a bad model file the build
 /// stops with the parser's message.
 pub fn build_script(model_path: &str, out_name: &str) {
+    build(model_path, out_name, None);
+}
+
+/// [`build_script`] for a program written for one structure of its model:
+/// a model file that does not meet `requirements` stops the build with
+/// one message at its line, not as type errors in the program.
+pub fn build_script_for(model_path: &str, out_name: &str, requirements: &Requirements) {
+    build(model_path, out_name, Some(requirements));
+}
+
+fn build(model_path: &str, out_name: &str, requirements: Option<&Requirements>) {
     println!("cargo::rerun-if-changed={model_path}");
     let out_dir = std::env::var("OUT_DIR").expect("OUT_DIR is set by Cargo for build scripts");
-    match generate_file(Path::new(model_path)) {
+    let generated = model_dsl::parse_file(Path::new(model_path))
+        .map_err(|e| e.to_string())
+        .and_then(|model| {
+            if let Some(r) = requirements {
+                requirements::check(&model, r)?;
+            }
+            generate(&model)
+        });
+    match generated {
         Ok(g) => {
             let out = Path::new(&out_dir).join(out_name);
             if std::fs::read_to_string(&out).ok().as_deref() != Some(g.source.as_str()) {
@@ -77,8 +98,20 @@ pub fn build_script(model_path: &str, out_name: &str) {
             }
         }
         Err(e) => {
+            // The path as the user finds it from anywhere: build scripts
+            // run in the package's folder, so `models/x.model` alone reads
+            // wrong from the workspace root.
+            let e = match std::env::var("CARGO_MANIFEST_DIR") {
+                Ok(dir) => e.replace(
+                    model_path,
+                    &Path::new(&dir).join(model_path).display().to_string(),
+                ),
+                Err(_) => e,
+            };
             eprintln!("{e}");
-            println!("cargo::error={}", e.lines().next().unwrap_or("model error"));
+            // Cargo prefixes its own "error:".
+            let first = e.lines().next().unwrap_or("model error");
+            println!("cargo::error={}", first.replacen(": error: ", ": ", 1));
             std::process::exit(1);
         }
     }

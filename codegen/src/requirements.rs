@@ -1,0 +1,258 @@
+//! What a program written against the generated code needs of its model.
+//!
+//! A valid model file may still not fit the program that uses its
+//! equations: the jumper lab is written for four joints (toe, ankle, knee,
+//! hip) with one extension-positive actuator each, six named points in a
+//! fixed order and every output. A model with a fifth body generates
+//! fine, and then the lab fails to compile with dozens of nalgebra
+//! dimension errors; swapped points build and draw a garbled figure.
+//! Checking the program's requirements in the build script, before
+//! generating, turns both into one message at the model file's line.
+
+use model_dsl::{Model, Positive, Span};
+
+/// The structure a program needs: checked by [`check`].
+#[derive(Debug, Clone, Copy)]
+pub struct Requirements<'a> {
+    /// Who needs it, for the message ("the jumper lab").
+    pub program: &'a str,
+    /// The joints, exactly these and in this order.
+    pub joints: &'a [&'a str],
+    /// One actuator per joint, in joint order, positive in extension.
+    pub actuated_in_extension: bool,
+    /// The named points the program reads: these first, in this order
+    /// (more may follow).
+    pub points: &'a [&'a str],
+    /// Every `output` (com, com_velocity, com_jacobian, com_jdot_u,
+    /// points, body_states).
+    pub all_outputs: bool,
+    /// Where to read about changing the structure (a file of the program).
+    pub see: &'a str,
+}
+
+/// Checks `model` against `req`; the error is one `file:line:col: message`
+/// per unmet requirement.
+pub fn check(model: &Model, req: &Requirements) -> Result<(), String> {
+    let mut errors = Vec::new();
+    let at = |span: Span| format!("{}:{}:{}", model.source, span.line, span.col);
+    let whole = || format!("{}:1:1", model.source);
+    let needs = |what: &str, found: &str| {
+        format!(
+            "{} needs {what}; this model has {found}. A different structure needs the \
+             program changed too (see {}).",
+            req.program, req.see
+        )
+    };
+
+    let joints: Vec<&str> = model.joints.iter().map(|j| j.name.as_str()).collect();
+    if joints != req.joints {
+        let first_difference = (0..joints.len().max(req.joints.len()))
+            .find(|&i| joints.get(i) != req.joints.get(i))
+            .unwrap_or(0);
+        let place = model
+            .joints
+            .get(first_difference)
+            .or(model.joints.last())
+            .map_or_else(whole, |j| at(j.span));
+        errors.push(format!(
+            "{place}: error: {}",
+            needs(
+                &format!("the joints {} in this order", list(req.joints)),
+                &list(&joints)
+            )
+        ));
+    }
+
+    if req.actuated_in_extension {
+        let wanted: Vec<&str> = req.joints.to_vec();
+        let actuated: Vec<&str> = model.actuators.iter().map(|a| a.joint.as_str()).collect();
+        if actuated != wanted {
+            let place = model
+                .actuators
+                .iter()
+                .zip(&wanted)
+                .find(|(a, w)| a.joint != **w)
+                .map(|(a, _)| a)
+                .or(model.actuators.get(wanted.len()))
+                .or(model.actuators.last())
+                .map_or_else(whole, |a| at(a.span));
+            errors.push(format!(
+                "{place}: error: {}",
+                needs(
+                    &format!("one actuator on each of {}, in this order", list(&wanted)),
+                    &format!("actuators on {}", list(&actuated))
+                )
+            ));
+        }
+        for a in &model.actuators {
+            if a.positive != Positive::Extension {
+                errors.push(format!(
+                    "{}: error: {} needs every actuator positive in extension (its settings \
+                     files give torques that way); actuator `{}` is positive in flexion",
+                    at(a.span),
+                    req.program,
+                    a.name
+                ));
+            }
+        }
+    }
+
+    let points: Vec<&str> = model.points.iter().map(|p| p.name.as_str()).collect();
+    if !points.starts_with(req.points) {
+        let first_difference = (0..req.points.len())
+            .find(|&i| points.get(i) != req.points.get(i))
+            .unwrap_or(0);
+        let place = model
+            .points
+            .get(first_difference)
+            .or(model.points.last())
+            .map_or_else(whole, |p| at(p.span));
+        errors.push(format!(
+            "{place}: error: {}",
+            needs(
+                &format!(
+                    "the points {} first, in this order (more may follow)",
+                    list(req.points)
+                ),
+                &list(&points)
+            )
+        ));
+    }
+
+    let o = &model.outputs;
+    let outputs = [
+        ("com", o.com),
+        ("com_velocity", o.com_velocity),
+        ("com_jacobian", o.com_jacobian),
+        ("com_jdot_u", o.com_jdot_u),
+        ("points", o.points),
+        ("body_states", o.body_states),
+    ];
+    let missing: Vec<&str> = outputs
+        .iter()
+        .filter(|(_, on)| !on)
+        .map(|(name, _)| *name)
+        .collect();
+    if req.all_outputs && !missing.is_empty() {
+        errors.push(format!(
+            "{}: error: {} needs every output: add {} to the `output` line",
+            whole(),
+            req.program,
+            list(&missing)
+        ));
+    }
+
+    if errors.is_empty() {
+        Ok(())
+    } else {
+        Err(errors.join("\n"))
+    }
+}
+
+/// `a, b, c`, or `none`.
+fn list(names: &[&str]) -> String {
+    if names.is_empty() {
+        "none".to_string()
+    } else {
+        names.join(", ")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const LAB: Requirements = Requirements {
+        program: "the lab",
+        joints: &["toe", "ankle"],
+        actuated_in_extension: true,
+        points: &["toe", "heel"],
+        all_outputs: true,
+        see: "ARCHITECTURE.md",
+    };
+
+    /// A two-joint model whose items can be edited one at a time.
+    fn model(extra: &str, points: &str, output: &str) -> Result<(), String> {
+        let text = format!(
+            "model two\nplanar\ngravity = (0, -9.81)\n\
+             body foot {{ mass = 1 inertia = 0.1 com = (0.1, 0) }}\n\
+             body shank {{ mass = 1 inertia = 0.1 com = (0.2, 0) }}\n\
+             joint toe {{ parent = ground child = foot coordinate = q1 sign = +1 }}\n\
+             joint ankle {{ parent = foot child = shank at = (0.2, 0) coordinate = q2 sign = +1 }}\n\
+             {extra}\n{points}\noutput {output}\n"
+        );
+        let m = model_dsl::parse(&text, "two.model").map_err(|e| format!("parse: {e}"))?;
+        check(&m, &LAB)
+    }
+
+    const ACTUATORS: &str = "actuator t { joint = toe positive = extension }\n\
+                             actuator a { joint = ankle positive = extension }";
+    const POINTS: &str = "point toe { body = foot at = (0, 0) }\n\
+                          point heel { body = foot at = (-0.05, 0) }";
+    const ALL: &str = "com, com_velocity, com_jacobian, com_jdot_u, points, body_states";
+
+    #[test]
+    fn the_model_the_program_was_written_for_passes() {
+        assert_eq!(model(ACTUATORS, POINTS, ALL), Ok(()));
+        let more = format!("{POINTS}\npoint tip {{ body = shank at = (0.4, 0) }}");
+        assert_eq!(model(ACTUATORS, &more, ALL), Ok(()), "points may follow");
+    }
+
+    #[test]
+    fn each_unmet_requirement_is_named_at_its_line() {
+        let e = model(
+            "actuator t { joint = toe positive = extension }",
+            POINTS,
+            ALL,
+        )
+        .unwrap_err();
+        assert!(
+            e.contains("one actuator on each of toe, ankle") && e.contains("actuators on toe"),
+            "{e}"
+        );
+        let flexion = ACTUATORS.replace(
+            "joint = ankle positive = extension",
+            "joint = ankle positive = flexion",
+        );
+        let e = model(&flexion, POINTS, ALL).unwrap_err();
+        assert!(
+            e.starts_with("two.model:9:") && e.contains("`a` is positive in flexion"),
+            "{e}"
+        );
+        let swapped = "point heel { body = foot at = (-0.05, 0) }\n\
+                       point toe { body = foot at = (0, 0) }";
+        let e = model(ACTUATORS, swapped, ALL).unwrap_err();
+        assert!(
+            e.starts_with("two.model:10:") && e.contains("this model has heel, toe"),
+            "{e}"
+        );
+        let e = model(ACTUATORS, POINTS, "com, points").unwrap_err();
+        assert!(
+            e.contains("add com_velocity, com_jacobian, com_jdot_u, body_states"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_joint_more_or_less_is_named_at_the_joint() {
+        let text = |joints: &str| {
+            format!(
+                "model j\nplanar\ngravity = (0, -9.81)\n\
+                 body foot {{ mass = 1 inertia = 0.1 com = (0.1, 0) }}\n\
+                 body shank {{ mass = 1 inertia = 0.1 com = (0.2, 0) }}\n\
+                 body thigh {{ mass = 1 inertia = 0.1 com = (0.2, 0) }}\n{joints}\n\
+                 {ACTUATORS}\n{POINTS}\noutput {ALL}\n"
+            )
+        };
+        let three = "joint toe { parent = ground child = foot coordinate = q1 sign = +1 }\n\
+                     joint ankle { parent = foot child = shank coordinate = q2 sign = +1 }\n\
+                     joint knee { parent = shank child = thigh coordinate = q3 sign = +1 }";
+        let m = model_dsl::parse(&text(three), "j.model").unwrap();
+        let e = check(&m, &LAB).unwrap_err();
+        assert!(e.starts_with("j.model:9:"), "at the knee joint: {e}");
+        assert!(
+            e.contains("the joints toe, ankle in this order; this model has toe, ankle, knee"),
+            "{e}"
+        );
+    }
+}
