@@ -277,6 +277,10 @@ pub fn run_simulate(args: &SimulateArgs) -> ExitCode {
         output_step: args.step,
         ..SimOptions::default()
     };
+    // The options are the command line's, not the file's: no file name.
+    if let Err(e) = simulate::check_options(&options, settings.controls.duration) {
+        return fail(EXIT_USAGE, &format!("{e} (--rtol, --atol, --step)"));
+    }
     let jumper = match Jumper::new(&settings) {
         Ok(j) => j,
         Err(e) => return fail(EXIT_USAGE, &format!("{}: {e}", args.settings.display())),
@@ -295,13 +299,13 @@ pub fn run_simulate(args: &SimulateArgs) -> ExitCode {
             None => return fail(EXIT_USAGE, &format!("{}: {e}", args.settings.display())),
         },
     };
+    // A file that cannot be written does not cost the report: it is
+    // printed with the files that were written, and the error after it.
     let mut files = Vec::new();
-    if let Some(dir) = &args.out {
-        match write_outputs(dir, &result) {
-            Ok(f) => files = f,
-            Err(e) => return fail(EXIT_USAGE, &e),
-        }
-    }
+    let write_error = args
+        .out
+        .as_ref()
+        .and_then(|dir| write_outputs(dir, &result, &mut files).err());
     // A warning, not a clamp: the jump is simulated with the torques as given.
     let excursions = envelope::check(&settings, &result.samples);
     let warnings = jump_warnings(&result.summary, &excursions);
@@ -330,15 +334,22 @@ pub fn run_simulate(args: &SimulateArgs) -> ExitCode {
             &args.settings,
             &settings_lines(&settings),
             &result,
+            error.as_ref(),
             &excursions,
             &warnings,
             timing,
             &files,
         ));
     }
-    match error_text {
-        Some(e) => fail(EXIT_SIMULATION_FAILED, &e),
-        None => ExitCode::SUCCESS,
+    match (error_text, write_error) {
+        (Some(e), write_error) => {
+            if let Some(w) = write_error {
+                eprintln!("error: {w}");
+            }
+            fail(EXIT_SIMULATION_FAILED, &e)
+        }
+        (None, Some(w)) => fail(EXIT_USAGE, &w),
+        (None, None) => ExitCode::SUCCESS,
     }
 }
 
@@ -382,10 +393,12 @@ pub(crate) fn settings_lines(settings: &Settings) -> Vec<String> {
     lines
 }
 
+#[allow(clippy::too_many_arguments)]
 fn text_report(
     settings: &Path,
     settings_lines: &[String],
     result: &SimResult,
+    failure: Option<&SimError>,
     excursions: &[Excursion],
     warnings: &[String],
     timing: Option<Timing>,
@@ -395,6 +408,13 @@ fn text_report(
     let mut text = format!("{}\n", settings.display());
     for line in settings_lines {
         text.push_str(&format!("{line}\n"));
+    }
+    if let Some(e) = failure {
+        text.push_str(&format!(
+            "PARTIAL RUN          the integration stopped at t = {:.4} s (why: at the end); \
+             the numbers below are of the motion up to there\n",
+            e.t
+        ));
     }
     text.push_str(&result.summary.to_text());
     for w in warnings {
@@ -463,7 +483,15 @@ fn timing_of(n: u32, mut times: Vec<Duration>) -> Timing {
 }
 
 /// Writes `timeseries.csv` and the images into `dir`; returns the files written.
-fn write_outputs(dir: &Path, result: &SimResult) -> Result<Vec<PathBuf>, String> {
+/// Writes the time series and the plots into `dir`, adding each file
+/// written to `files` (those before a failure stay listed).
+fn write_outputs(dir: &Path, result: &SimResult, files: &mut Vec<PathBuf>) -> Result<(), String> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(format!(
+            "--out {}: is a file, not a directory",
+            dir.display()
+        ));
+    }
     fs::create_dir_all(dir)
         .map_err(|e| format!("cannot create output directory {}: {e}", dir.display()))?;
     let csv_path = dir.join("timeseries.csv");
@@ -471,9 +499,9 @@ fn write_outputs(dir: &Path, result: &SimResult) -> Result<Vec<PathBuf>, String>
     simulate::write_csv(result, &mut csv)
         .and_then(|()| write_atomically(&csv_path, &csv))
         .map_err(|e| format!("cannot write {}: {e}", csv_path.display()))?;
-    let mut files = vec![csv_path];
+    files.push(csv_path);
     files.extend(crate::plots::write_all(dir, result)?);
-    Ok(files)
+    Ok(())
 }
 
 /// Writes a report to standard output. A reader that closed the pipe
@@ -507,6 +535,7 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> io::Result<()> {
 /// Lets `write` produce the file at a temporary path next to `path` (same
 /// extension), then renames it over `path`; removes the temporary on error.
 pub fn write_via_temp(path: &Path, write: impl FnOnce(&Path) -> io::Result<()>) -> io::Result<()> {
+    let path = &settings::atomic_target(path)?;
     let tmp = temp_path(path)?;
     let result = write(&tmp).and_then(|()| fs::rename(&tmp, path));
     if result.is_err() {
@@ -519,12 +548,7 @@ pub fn write_via_temp(path: &Path, write: impl FnOnce(&Path) -> io::Result<()>) 
 /// [`write_atomically`] writes it: that it is not a directory and that a
 /// temporary file can be created (and is removed again) next to it.
 pub fn check_writable(path: &Path) -> io::Result<()> {
-    if path.is_dir() {
-        return Err(io::Error::new(
-            io::ErrorKind::InvalidInput,
-            "is a directory, not a file name",
-        ));
-    }
+    let path = &settings::atomic_target(path)?;
     let tmp = temp_path(path)?;
     fs::File::create(&tmp)?;
     fs::remove_file(&tmp)

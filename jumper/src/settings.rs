@@ -468,20 +468,20 @@ impl Settings {
         }
         if let Some(o) = &self.optimize {
             o.validate()
-                .map_err(|e| invalid_constant("optimize", &e.key, e.problem))?;
+                .map_err(|e| invalid_constant("optimize", &e.key, &e.problem))?;
         }
         Ok(())
     }
 }
 
 /// An unusable value of key `key` inside table `table`.
-fn invalid_constant(table: &str, key: &str, problem: &'static str) -> Problem {
+fn invalid_constant(table: &str, key: &str, problem: &str) -> Problem {
     let key = format!("{table}.{key}");
     Problem::new(
         &key,
         SettingsErrorKind::InvalidConstant {
             key: key.clone(),
-            problem,
+            problem: problem.to_string(),
         },
     )
 }
@@ -577,7 +577,7 @@ pub enum SettingsErrorKind {
     NotAJointAngle { key: String, found: f64 },
     /// An override of a passive-torque constant, a model parameter or an
     /// optimizer setting is unusable.
-    InvalidConstant { key: String, problem: &'static str },
+    InvalidConstant { key: String, problem: String },
 }
 
 impl SettingsError {
@@ -929,6 +929,37 @@ fn nodes_array(
     Ok(out)
 }
 
+/// The file an atomic save replaces for `path`: the file a symbolic link
+/// points to (renaming over the link would replace the link with a
+/// regular file and leave its target as it was), or `path` itself. Not a
+/// directory, device or pipe: renaming over one would replace it (as root,
+/// `/dev/null` with a regular file). A hard link still parts from its other
+/// names, as with every editor that saves by renaming.
+pub fn atomic_target(path: &Path) -> io::Result<PathBuf> {
+    let target = match fs::symlink_metadata(path) {
+        Ok(meta) if meta.file_type().is_symlink() => match fs::canonicalize(path) {
+            Ok(resolved) => resolved,
+            // A link to a file not made yet: make it where the link points.
+            Err(_) => {
+                let link = fs::read_link(path)?;
+                path.parent().map_or(link.clone(), |dir| dir.join(link))
+            }
+        },
+        _ => path.to_path_buf(),
+    };
+    match fs::metadata(&target) {
+        Ok(meta) if !meta.is_file() => Err(io::Error::new(
+            io::ErrorKind::InvalidInput,
+            if meta.is_dir() {
+                "is a directory, not a file"
+            } else {
+                "is not a regular file (a device or pipe): not replaced"
+            },
+        )),
+        _ => Ok(target),
+    }
+}
+
 /// Distinguishes temporary files of concurrent saves within one process.
 static TEMP_COUNTER: AtomicU64 = AtomicU64::new(0);
 
@@ -936,6 +967,7 @@ static TEMP_COUNTER: AtomicU64 = AtomicU64::new(0);
 /// (so the rename cannot cross file systems): write, fsync, rename. The
 /// temporary file is removed on any error, and `path` keeps its old content.
 fn write_atomically(path: &Path, contents: &[u8]) -> io::Result<()> {
+    let path = &atomic_target(path)?;
     let name = path
         .file_name()
         .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "the path names no file"))?;
@@ -1212,6 +1244,39 @@ hip   = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10.5]
         awkward_settings().save(&path).unwrap();
         let mode = fs::metadata(&path).unwrap().permissions().mode() & 0o777;
         assert_eq!(mode, 0o640);
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_save_writes_through_a_link_and_refuses_what_is_not_a_file() {
+        let dir = scratch_dir("links");
+        let real = dir.join("real.toml");
+        Settings::default().save(&real).unwrap();
+        let link = dir.join("link.toml");
+        std::os::unix::fs::symlink("real.toml", &link).unwrap();
+        awkward_settings().save(&link).unwrap();
+        assert!(
+            fs::symlink_metadata(&link)
+                .unwrap()
+                .file_type()
+                .is_symlink()
+        );
+        assert_bitwise_equal(&awkward_settings(), &Settings::load(&real).unwrap());
+        // A link to a file not made yet: made where the link points.
+        let dangling = dir.join("later.toml");
+        std::os::unix::fs::symlink("made-later.toml", &dangling).unwrap();
+        Settings::default().save(&dangling).unwrap();
+        assert_eq!(
+            Settings::load(dir.join("made-later.toml")).unwrap(),
+            Settings::default()
+        );
+        // A socket (as a device or pipe) is not replaced.
+        let socket = dir.join("socket.toml");
+        let _listener = std::os::unix::net::UnixListener::bind(&socket).unwrap();
+        let e = Settings::default().save(&socket).unwrap_err();
+        assert!(e.to_string().contains("not a regular file"), "{e}");
+        assert!(!fs::metadata(&socket).unwrap().is_file(), "replaced");
         fs::remove_dir_all(&dir).unwrap();
     }
 

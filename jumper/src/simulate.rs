@@ -774,12 +774,28 @@ impl fmt::Display for SimError {
 
 impl std::error::Error for SimError {}
 
+/// Most samples of a time series: a million (about 400 MB); a step of 1e-7
+/// s for 1e-3 asked for 5 million and took 1.9 GB.
+const MAX_SAMPLES: f64 = 1e6;
+
 /// Checks the options, naming the bad one.
 pub(crate) fn check_options(options: &SimOptions, duration: f64) -> Result<(), SimError> {
     let bad = |m: String| Err(SimError::new(SimErrorKind::InvalidOptions(m), 0.0));
     for (name, v) in [("rtol", options.rtol), ("atol", options.atol)] {
         if !(v.is_finite() && v > 0.0) {
             return bad(format!("{name} = {v} must be a positive number"));
+        }
+    }
+    // Both are fractions or amounts of a state (rad, rad/s, activations):
+    // from 1 up, no digit of the result is controlled.
+    for (name, v, what) in [
+        ("rtol", options.rtol, "a fraction of each state"),
+        ("atol", options.atol, "in rad and rad/s"),
+    ] {
+        if v >= 1.0 {
+            return bad(format!(
+                "{name} = {v} must be below 1 ({what}): no digit of the result would be controlled"
+            ));
         }
     }
     if options.rtol < 1e-14 {
@@ -792,9 +808,10 @@ pub(crate) fn check_options(options: &SimOptions, duration: f64) -> Result<(), S
     if !(step.is_finite() && step > 0.0) {
         return bad(format!("output step {step} s must be a positive number"));
     }
-    if duration / step > 1e7 {
+    if duration / step > MAX_SAMPLES {
         return bad(format!(
-            "output step {step} s gives more than 10 million samples over {duration} s"
+            "output step {step} s gives more than a million samples over {duration} s \
+             (about 400 bytes each; the default step is 1e-3 s)"
         ));
     }
     if options.max_steps == 0 {

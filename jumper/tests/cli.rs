@@ -216,6 +216,73 @@ fn a_bad_tolerance_is_an_error_not_a_panic() {
 }
 
 #[test]
+fn a_tolerance_of_one_or_more_is_refused_by_its_flag() {
+    for (flag, value) in [("--rtol", "1e3"), ("--atol", "1e10"), ("--rtol", "1")] {
+        let out = run([
+            "simulate",
+            flag,
+            value,
+            "--settings",
+            &example("task1-no-passive"),
+        ]);
+        assert_eq!(out.status.code(), Some(2), "{flag} {value}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("must be below 1"), "{err}");
+        assert!(!err.contains("task1-no-passive"), "blames the file: {err}");
+    }
+}
+
+/// A file of `--out` that cannot be written leaves the report, and the
+/// files written before it, listed; `--out` naming a file says so.
+#[test]
+fn an_output_that_cannot_be_written_keeps_the_report() {
+    let dir = scratch("unwritable-plot");
+    // A directory where a plot should go.
+    std::fs::create_dir_all(dir.join("joint_angles.png")).unwrap();
+    let out = run([
+        "simulate",
+        "--settings",
+        &example("task1-no-passive"),
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("max jump height"), "no report: {text}");
+    assert!(text.contains("timeseries.csv"), "{text}");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("joint_angles.png"));
+
+    let file = dir.join("a-file");
+    std::fs::write(&file, b"x").unwrap();
+    let out = run([
+        "simulate",
+        "--settings",
+        &example("task1-no-passive"),
+        "--out",
+        file.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("is a file, not a directory"));
+}
+
+/// Torques that blow the integration up: the report of the motion up to
+/// there says, first, that it is partial.
+#[test]
+fn a_partial_run_says_so_at_the_top_of_its_report() {
+    let dir = scratch("blow-up");
+    let path = dir.join("huge.toml");
+    let mut s = jumper::settings::Settings::load(example("task1-no-passive")).unwrap();
+    s.controls.hip[0] = 1e9;
+    s.save(&path).unwrap();
+    let out = run(["simulate", "--settings", path.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1));
+    let text = String::from_utf8_lossy(&out.stdout);
+    let partial = text.find("PARTIAL RUN").expect("marked partial");
+    let height = text.find("max jump height").expect("a report");
+    assert!(partial < height, "{text}");
+}
+
+#[test]
 fn every_example_settings_file_loads() {
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/settings");
     let mut n = 0;

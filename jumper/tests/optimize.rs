@@ -144,6 +144,16 @@ fn the_optimize_table_loads_saves_and_is_checked() {
     let bad = text.replace("\"hip\"]", "\"hips\"]");
     let e = Settings::from_toml_str(&bad, "opt.toml").unwrap_err();
     assert_eq!(e.key(), Some("optimize.free_curves"), "{e}");
+    assert!(
+        e.to_string().contains("\"hips\""),
+        "names the misspelling: {e}"
+    );
+    let twice = text.replace("\"hip\"]", "\"knee\"]");
+    let e = Settings::from_toml_str(&twice, "opt.toml").unwrap_err();
+    assert!(e.to_string().contains("\"knee\" twice"), "{e}");
+    let nodes = text.replace("[optimize]", "[optimize]\nfree_nodes = [3, 3]");
+    let e = Settings::from_toml_str(&nodes, "opt.toml").unwrap_err();
+    assert!(e.to_string().contains("node 3 twice"), "{e}");
     let bad = text.replace("friction_coefficient", "friction_coeff");
     assert!(Settings::from_toml_str(&bad, "opt.toml").is_err());
     // Nothing free is a mistake in the file, not an empty run.

@@ -52,8 +52,9 @@ pub struct OptimizeArgs {
     #[arg(long, value_name = "SECONDS")]
     pub budget: Option<f64>,
     /// Evaluation budget (reproducible runs); default the file's
-    /// optimize.max_evaluations (0: none).
-    #[arg(long, value_name = "N")]
+    /// optimize.max_evaluations (0: none). At least 1; a run may overshoot
+    /// by one batch of derivative evaluations (about 20-40).
+    #[arg(long, value_name = "N", value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
     pub evaluations: Option<usize>,
     /// Seed of the random streams (default the file's optimize.seed, 1).
     #[arg(long)]
@@ -299,6 +300,11 @@ fn text_report(output: &Path, config: &OptimizeSettings, r: &OptimizeResult) -> 
             "INFEASIBLE"
         }
     ));
+    // A best whose own simulation failed (every candidate's did, or the
+    // file's body cannot jump at all): the reason, not only NaN numbers.
+    if let Some(e) = &a.error {
+        t.push_str(&format!("simulation failed    {e}\n"));
+    }
     if let Some(s) = &a.summary {
         t.push_str(&format!(
             "final forces         F_N {:.3} N, F_T {:.3} N\n\

@@ -237,7 +237,7 @@ impl Envelopes {
         let bad = |key: &str, problem: &'static str| {
             Err(InvalidOptimizeSetting {
                 key: format!("envelope.{key}"),
-                problem,
+                problem: problem.to_string(),
             })
         };
         if !(self.curvature.is_finite() && self.curvature > 0.0) {
@@ -259,7 +259,7 @@ impl Envelopes {
                 if !(v.is_finite() && v > 0.0) {
                     return Err(InvalidOptimizeSetting {
                         key: format!("envelope.{name}.{key}"),
-                        problem: "must be a positive number",
+                        problem: "must be a positive number".to_string(),
                     });
                 }
             }

@@ -242,7 +242,7 @@ impl Default for OptimizeSettings {
 #[derive(Debug, Clone, PartialEq)]
 pub struct InvalidOptimizeSetting {
     pub key: String,
-    pub problem: &'static str,
+    pub problem: String,
 }
 
 impl fmt::Display for InvalidOptimizeSetting {
@@ -323,27 +323,35 @@ impl OptimizeSettings {
 
     /// Checks every value (the settings loader calls this).
     pub fn validate(&self) -> Result<(), InvalidOptimizeSetting> {
-        let bad = |key: &str, problem: &'static str| {
+        let bad = |key: &str, problem: &str| {
             Err(InvalidOptimizeSetting {
                 key: key.to_string(),
-                problem,
+                problem: problem.to_string(),
             })
         };
-        if let Some(c) = self
-            .free_curves
-            .iter()
-            .find(|c| !CURVES.contains(&c.as_str()))
-        {
-            let _ = c;
-            return bad(
-                "free_curves",
-                "names an unknown curve (expected toe, ankle, knee, hip)",
-            );
+        for (i, c) in self.free_curves.iter().enumerate() {
+            if !CURVES.contains(&c.as_str()) {
+                return bad(
+                    "free_curves",
+                    &format!("names an unknown curve \"{c}\" (expected toe, ankle, knee, hip)"),
+                );
+            }
+            if self.free_curves[..i].contains(c) {
+                return bad("free_curves", &format!("names \"{c}\" twice"));
+            }
         }
-        if let Some(nodes) = &self.free_nodes
-            && nodes.iter().any(|&n| n >= NODES)
-        {
-            return bad("free_nodes", "holds a node index above 9");
+        if let Some(nodes) = &self.free_nodes {
+            if let Some(n) = nodes.iter().find(|&&n| n >= NODES) {
+                return bad(
+                    "free_nodes",
+                    &format!("holds node {n}: the nodes are 0 to 9"),
+                );
+            }
+            if let Some(n) =
+                (0..nodes.len()).find_map(|i| nodes[..i].contains(&nodes[i]).then_some(nodes[i]))
+            {
+                return bad("free_nodes", &format!("holds node {n} twice"));
+            }
         }
         let no_nodes =
             self.free_curves.is_empty() || self.free_nodes.as_ref().is_some_and(Vec::is_empty);
