@@ -47,7 +47,7 @@ enum Command {
         #[arg(long, value_name = "FILE")]
         settings: Option<std::path::PathBuf>,
         /// Close the window by itself after N seconds (smoke test of the display).
-        #[arg(long, value_name = "N")]
+        #[arg(long, value_name = "N", value_parser = parse_smoke_seconds)]
         smoke_seconds: Option<f64>,
     },
     /// Simulate a settings file over its duration and print the summary.
@@ -68,6 +68,14 @@ enum Command {
                             constraint (it is written anyway)."
     )]
     Optimize(jumper::cli::OptimizeArgs),
+}
+
+/// A smoke test's seconds: finite, 0 to an hour.
+fn parse_smoke_seconds(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && (0.0..=3600.0).contains(&v) => Ok(v),
+        _ => Err(format!("{s} is not a number of seconds from 0 to 3600")),
+    }
 }
 
 fn main() -> ExitCode {

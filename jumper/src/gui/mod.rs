@@ -27,7 +27,7 @@ pub mod sim_bridge;
 pub mod torque_editor;
 pub mod undo;
 
-pub use app::{Action, JumperApp, Mode, QuitState};
+pub use app::{Action, JumperApp, Level, Mode, QuitState};
 
 use std::fmt;
 use std::path::PathBuf;
@@ -142,6 +142,11 @@ impl Window {
             Some(path) => JumperApp::from_file(path),
             None => JumperApp::new(),
         };
+        // The window shows why a file did not load; the terminal it was
+        // started from should say so too.
+        if let Some(m) = app.last_message().filter(|m| m.level == Level::Error) {
+            eprintln!("error: {}", m.text);
+        }
         let smoke = options
             .smoke_seconds
             .filter(|s| s.is_finite() && *s >= 0.0)
