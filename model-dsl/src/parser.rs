@@ -87,6 +87,20 @@ pub(crate) const OUTPUT_NAMES: [&str; 6] = [
 
 const ITEMS: &str = "parameter, gravity, body, joint, actuator, point or output";
 
+/// The words that begin an item: inside a block, one not followed by `=`
+/// means the block's `}` is missing.
+const ITEM_WORDS: [&str; 9] = [
+    "model",
+    "planar",
+    "parameter",
+    "gravity",
+    "body",
+    "joint",
+    "actuator",
+    "point",
+    "output",
+];
+
 struct Parser {
     toks: Vec<Token>,
     pos: usize,
@@ -347,7 +361,11 @@ impl Parser {
             if self.eat(&Tok::RBrace) {
                 break;
             }
-            if self.peek_tok() == &Tok::Eof {
+            // The end of the file, or the next item (`body trunk {`, not a
+            // key such as a point's `body = foot`): a `}` is missing.
+            let next_item = matches!(self.peek_tok(), Tok::Ident(w) if ITEM_WORDS.contains(&w.as_str()))
+                && self.peek2_tok() != Some(&Tok::Eq);
+            if self.peek_tok() == &Tok::Eof || next_item {
                 return Err(self.expected(&format!(
                     "'}}' to close {kind} `{name}` (opened at {}:{})",
                     open.line, open.col

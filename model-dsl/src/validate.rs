@@ -479,11 +479,22 @@ fn check_physical(p: &Parsed, errs: &mut Vec<Diag>) {
             // Unknown names were reported already.
             let Some(x) = e.eval(&lookup) else { continue };
             if !(x > 0.0 && x.is_finite()) {
+                // A single parameter: the number to fix is on its line.
+                let source = match e {
+                    Expr::Name(n, _) => first_parameter(p, n).map(|q| {
+                        format!(
+                            " (parameter `{n}`, given at {}:{})",
+                            q.span.line, q.span.col
+                        )
+                    }),
+                    _ => None,
+                };
                 errs.push(Diag::new(
                     b.at(key, v.span),
                     format!(
-                        "{key} of body `{}` must be positive, but it is {x} at the parameter defaults",
-                        v.name
+                        "{key} of body `{}` must be positive, but it is {x} at the parameter defaults{}",
+                        v.name,
+                        source.unwrap_or_default()
                     ),
                 ));
             }

@@ -132,6 +132,17 @@ fn unclosed_things() {
         first(&with("body a { mass = 1 inertia = 1 com = (0, 0)\n")),
         "t.model:5:1: error: expected '}' to close body `a` (opened at 4:8), found end of file"
     );
+    // The next item, not a key: the `}` before it is missing.
+    assert_eq!(
+        first(&with(&format!(
+            "body a {{ mass = 1 inertia = 1 com = (0, 0)
+{JA}"
+        ))),
+        "t.model:5:1: error: expected '}' to close body `a` (opened at 4:8), found name `joint`"
+    );
+    // A point's `body = ...` key is a key, not the next item.
+    let point = "point p { body = a at = (0, 0) }\n";
+    assert!(parse(&with(&format!("{A}{JA}{point}")), "t.model").is_ok());
     assert_eq!(
         first(&with("parameter x = 1 [m \"desc\"\n")),
         "t.model:4:17: error: unterminated unit: expected ']'"
@@ -436,6 +447,21 @@ fn non_positive_mass_and_inertia() {
         [
             "4:17: mass of body `a` must be positive, but it is -9.81 at the parameter defaults",
             "4:30: inertia of body `a` must be positive, but it is 0 at the parameter defaults",
+        ]
+    );
+}
+
+/// A bad number held in a parameter: the message gives the parameter's
+/// line, where the number is.
+#[test]
+fn a_non_positive_parameter_is_named_with_its_line() {
+    let src = format!(
+        "{HEAD}parameter m_a = -2 [kg]\nbody a {{ mass = m_a inertia = 1 com = (0, 0) }}\n{JA}"
+    );
+    assert_eq!(
+        all(&src),
+        [
+            "5:17: mass of body `a` must be positive, but it is -2 at the parameter defaults (parameter `m_a`, given at 4:11)"
         ]
     );
 }
