@@ -32,7 +32,8 @@
 //! - `[model]`: overrides of the model file's named parameters
 //!   (`jumper/models/jumper.model`; `m_trunk = 60.0`, `l_shank = 0.43`,
 //!   `g = 1.62`, ...), each in the unit the model file gives it. Absent: its
-//!   defaults. Masses, inertias and `g` must be positive. The structure
+//!   defaults. Masses, inertias and `g` must be positive, lengths not
+//!   negative. The structure
 //!   (bodies, joints) is the model file's; change that there and rebuild.
 //! - `[activation]`: activation dynamics in front of the joints (seed
 //!   Eq. 3): `tau_rise`, `tau_fall` (s; default 20 and 200 ms), the
@@ -507,6 +508,13 @@ fn check_parameter(name: &str, value: f64) -> Result<(), Problem> {
     if must_be_positive(info) && value <= 0.0 {
         return Err(invalid_constant("model", name, "must be positive"));
     }
+    if must_not_be_negative(info) && value < 0.0 {
+        return Err(invalid_constant(
+            "model",
+            name,
+            "must not be negative (a length or distance along a segment)",
+        ));
+    }
     Ok(())
 }
 
@@ -520,6 +528,14 @@ fn parameter(name: &str) -> Option<&'static ParamInfo> {
 /// divides by (seed Eq. 4).
 pub fn must_be_positive(info: &ParamInfo) -> bool {
     matches!(info.unit, "kg" | "kg m^2" | "m/s^2")
+}
+
+/// Lengths whose model-file value is positive (segment lengths, mass-centre
+/// distances, the heel): a negative thigh simulated as a jump 0.35 m high.
+/// Zero stays allowed (a mass centre at its joint); a length the model file
+/// gives as negative or zero (an offset) may take any sign.
+pub fn must_not_be_negative(info: &ParamInfo) -> bool {
+    info.unit == "m" && info.default > 0.0
 }
 
 fn finite(key: &str, value: f64) -> Result<(), Problem> {
@@ -1599,12 +1615,19 @@ hip   = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10.5]
         assert!(e.to_string().contains("must be positive"), "{e}");
         let e = load_err(&format!("{SCHEMA_EXAMPLE}\n[model]\ni_trunk = -3.9\n"));
         assert!(e.to_string().contains("must be positive"), "{e}");
+        for length in ["l_thigh = -0.4", "d_thigh = -5.0"] {
+            let e = load_err(&format!("{SCHEMA_EXAMPLE}\n[model]\n{length}\n"));
+            assert!(
+                e.to_string().contains("must not be negative"),
+                "{length}: {e}"
+            );
+        }
         let e = load_err(&format!("{SCHEMA_EXAMPLE}\n[model]\ng = nan\n"));
         assert_eq!(e.key(), Some("model.g"));
         assert!(matches!(e.kind, SettingsErrorKind::NonFinite { .. }), "{e}");
         let e = load_err(&format!("{SCHEMA_EXAMPLE}\n[model]\nl_thigh = \"long\"\n"));
         assert_eq!(e.key(), Some("model.l_thigh"));
-        // A length may be anything finite (a d_* mass-centre offset may be 0).
+        // A length may be zero (a d_* mass centre at its joint).
         assert!(load(&format!("{SCHEMA_EXAMPLE}\n[model]\nd_trunk = 0.0\n")).is_ok());
     }
 

@@ -11,7 +11,7 @@ use eframe::egui::{self, DragValue, RichText};
 
 use super::app::JumperApp;
 use crate::eom::{self, ParamInfo};
-use crate::settings::must_be_positive;
+use crate::settings::{must_be_positive, must_not_be_negative};
 
 /// Smallest value of a mass, an inertia or `g` (the settings check asks for
 /// them to be positive; zero makes the mass matrix singular).
@@ -171,6 +171,8 @@ fn drag_value<'a>(info: &ParamInfo, value: &'a mut f64) -> DragValue<'a> {
         .clamp_existing_to_range(false);
     if must_be_positive(info) {
         field.range(MIN_POSITIVE..=f64::INFINITY)
+    } else if must_not_be_negative(info) {
+        field.range(0.0..=f64::INFINITY)
     } else {
         field
     }
