@@ -282,6 +282,53 @@ fn a_partial_run_says_so_at_the_top_of_its_report() {
     assert!(partial < height, "{text}");
 }
 
+/// A run in which no simulation succeeds stops as failed, not converged,
+/// and its report gives the simulations' reason (here more samples than
+/// the simulator writes: a duration of 1001 s at the 1 ms step).
+#[test]
+fn an_optimization_whose_simulations_all_fail_says_why() {
+    let dir = scratch("all-fail");
+    let path = dir.join("long.toml");
+    let mut s = jumper::settings::Settings::load(example("task1-no-passive")).unwrap();
+    s.controls.duration = 1001.0;
+    s.optimize = Some(jumper::optimize::OptimizeSettings {
+        guess: false,
+        ..Default::default()
+    });
+    s.save(&path).unwrap();
+    let best = dir.join("best.toml");
+    let args = |json: bool| {
+        let mut a = vec![
+            "optimize".to_string(),
+            "--settings".into(),
+            path.display().to_string(),
+            "--evaluations".into(),
+            "20".into(),
+            "-o".into(),
+            best.display().to_string(),
+        ];
+        if json {
+            a.push("--json".into());
+        }
+        a
+    };
+    let out = run(args(true));
+    assert_eq!(out.status.code(), Some(3), "an infeasible best");
+    let v = json(&out);
+    assert_eq!(v["stop_reason"], "evaluation_failed", "{v}");
+    assert_eq!(v["converged"], false);
+    assert!(
+        v["error"].as_str().unwrap().contains("million samples"),
+        "{v}"
+    );
+    let text = String::from_utf8(run(args(false)).stdout).unwrap();
+    assert!(
+        text.contains("simulation failed    invalid simulation options"),
+        "{text}"
+    );
+    assert!(text.contains("stopped: evaluation_failed"), "{text}");
+}
+
 #[test]
 fn every_example_settings_file_loads() {
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/settings");

@@ -1316,7 +1316,9 @@ impl Optimizer {
                 phases,
             };
         }
-        let mut overall = StopReason::Converged;
+        // Until a start reports: when none does (every guess, or its first
+        // simulation, failed), the run did not converge but failed.
+        let mut overall = StopReason::EvaluationFailed;
         let mut best_phase_converged = false;
         // With multiple shooting on (and possible: no free pose or
         // duration), the even starts shoot.
