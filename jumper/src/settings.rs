@@ -709,13 +709,51 @@ impl Problem {
 
     fn locate(self, text: &str, origin: &str, spans: &Spans) -> SettingsError {
         let mut error = SettingsError::new(origin, self.kind);
-        if let Some(span) = spans.find(&self.key) {
-            let (line, column) = line_column(text, span.start);
+        // The key's own span when it was read key by key; else its line in
+        // its table; else the nearest table's span.
+        let offset = spans
+            .0
+            .get(&self.key)
+            .map(|span| span.start)
+            .or_else(|| key_line_offset(text, &self.key))
+            .or_else(|| spans.find(&self.key).map(|span| span.start));
+        if let Some(offset) = offset {
+            let (line, column) = line_column(text, offset);
             error.line = Some(line);
             error.column = Some(column);
         }
         error
     }
+}
+
+/// Where `key = ...` of a nested table is written (`optimize.starts` under
+/// `[optimize]`, `optimize.envelope.knee.extension_t0` under
+/// `[optimize.envelope.knee]`), for the keys of tables read whole rather
+/// than key by key; `None` when it is not written so (then the table's
+/// span is the place). Indices (`free_curves[1]`) locate their key.
+fn key_line_offset(text: &str, key: &str) -> Option<usize> {
+    let key = key.split('[').next()?;
+    let segments: Vec<&str> = key.split('.').collect();
+    // Longest table first: `[a.b.c]` holding `d`, then `[a.b]` holding `c.d`.
+    (1..segments.len()).rev().find_map(|split| {
+        let header = format!("[{}]", segments[..split].join("."));
+        let inner = segments[split..].join(".");
+        let mut offset = 0;
+        let mut in_table = false;
+        for line in text.split_inclusive('\n') {
+            let code = line.split('#').next().unwrap_or("").trim();
+            if code.starts_with('[') {
+                in_table = code == header;
+            } else if in_table
+                && let Some(rest) = code.strip_prefix(inner.as_str())
+                && rest.trim_start().starts_with('=')
+            {
+                return Some(offset + (line.len() - line.trim_start().len()));
+            }
+            offset += line.len();
+        }
+        None
+    })
 }
 
 /// Byte spans of the keys read, by dotted key (`controls.knee[3]`); a missing

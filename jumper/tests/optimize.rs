@@ -135,9 +135,21 @@ fn the_optimize_table_loads_saves_and_is_checked() {
     // Without the table nothing is written.
     assert!(!static_settings().to_toml_string().contains("[optimize"));
 
+    // 1-based line of the first line of `text` starting with `start`.
+    let line_of = |text: &str, start: &str| {
+        text.lines()
+            .position(|l| l.starts_with(start))
+            .map(|i| i + 1)
+    };
     let bad = text.replace("friction_coefficient = 0.5", "friction_coefficient = -1.0");
     let e = Settings::from_toml_str(&bad, "opt.toml").unwrap_err();
     assert_eq!(e.key(), Some("optimize.friction_coefficient"), "{e}");
+    // At the key's own line, not the table's header.
+    assert_eq!(e.line, line_of(&bad, "friction_coefficient"), "{e}");
+    let nested = text.replace("extension_t0 = 450.0", "extension_t0 = -450.0");
+    let e = Settings::from_toml_str(&nested, "opt.toml").unwrap_err();
+    assert_eq!(e.key(), Some("optimize.envelope.knee.extension_t0"), "{e}");
+    assert_eq!(e.line, line_of(&nested, "extension_t0"), "{e}");
     let coarse = text.replace("[optimize]", "[optimize]\nfd_step = 0.5");
     let e = Settings::from_toml_str(&coarse, "opt.toml").unwrap_err();
     assert_eq!(e.key(), Some("optimize.fd_step"), "{e}");
