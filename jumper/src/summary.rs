@@ -314,36 +314,38 @@ impl Summary {
     pub fn to_text(&self) -> String {
         let mut s = String::new();
         let bw = self.body_weight;
+        let n = Num;
         let _ = writeln!(
             s,
-            "max jump height      {:>10.4} m   (H(tf) {:.4} m, Hdot(tf) {:+.4} m/s, standing {:.4} m)",
-            self.max_jump_height,
-            self.final_height,
-            self.final_vertical_velocity,
-            self.standing_height
+            "max jump height      {:>10} m   (H(tf) {} m, Hdot(tf) {:+} m/s, standing {} m)",
+            n(self.max_jump_height, 4),
+            n(self.final_height, 4),
+            n(self.final_vertical_velocity, 4),
+            n(self.standing_height, 4)
         );
         let _ = writeln!(
             s,
-            "final normal force   {:>10.2} N   ({:+.3} body weights)",
-            self.final_normal_force,
-            self.final_normal_force / bw
+            "final normal force   {:>10} N   ({:+} body weights)",
+            n(self.final_normal_force, 2),
+            n(self.final_normal_force / bw, 3)
         );
         let _ = writeln!(
             s,
-            "final tangential     {:>10.2} N",
-            self.final_tangential_force
+            "final tangential     {:>10} N",
+            n(self.final_tangential_force, 2)
         );
         let _ = writeln!(
             s,
-            "min normal force     {:>10.2} N   at t = {:.3} s",
-            self.min_normal_force, self.min_normal_force_time
+            "min normal force     {:>10} N   at t = {:.3} s",
+            n(self.min_normal_force, 2),
+            self.min_normal_force_time
         );
         let _ = writeln!(
             s,
-            "max normal force     {:>10.2} N   at t = {:.3} s ({:.2} body weights)",
-            self.max_normal_force,
+            "max normal force     {:>10} N   at t = {:.3} s ({} body weights)",
+            n(self.max_normal_force, 2),
             self.max_normal_force_time,
-            self.max_normal_force / bw
+            n(self.max_normal_force / bw, 2)
         );
         match self.takeoff_time {
             Some(t) => {
@@ -367,11 +369,47 @@ impl Summary {
             for v in list {
                 let _ = writeln!(
                     s,
-                    "{label:<20} {} past {:.1} deg at t = {:.4} s (extreme {:.2} deg)",
-                    v.joint, v.limit_deg, v.time, v.extreme_deg
+                    "{label:<20} {} past {:.1} deg at t = {:.4} s (extreme {} deg)",
+                    v.joint,
+                    v.limit_deg,
+                    v.time,
+                    Num(v.extreme_deg, 2)
                 );
             }
         }
         s
+    }
+}
+
+/// A number with `.1` decimals, or in scientific notation from 1e7 on: a
+/// run that blew up reaches 1e300, which fixed point prints with 300 digits.
+/// Honours the width, alignment and `+` flag of its format.
+pub(crate) struct Num(pub f64, pub usize);
+
+impl std::fmt::Display for Num {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let Num(x, decimals) = *self;
+        let sign = if f.sign_plus() && x >= 0.0 { "+" } else { "" };
+        let text = if x.abs() >= 1e7 {
+            format!("{sign}{x:.3e}")
+        } else {
+            format!("{sign}{x:.decimals$}")
+        };
+        f.pad(&text)
+    }
+}
+
+#[cfg(test)]
+mod num_tests {
+    use super::Num;
+
+    #[test]
+    fn huge_numbers_print_in_scientific_notation_and_keep_the_format() {
+        assert_eq!(format!("{:>10}", Num(0.29265, 4)), "    0.2927");
+        assert_eq!(format!("{:+}", Num(0.5, 3)), "+0.500");
+        assert_eq!(format!("{:+}", Num(-0.5, 3)), "-0.500");
+        assert_eq!(format!("{:>10}", Num(6.4e300, 2)), " 6.400e300");
+        assert_eq!(format!("{}", Num(-2.5e7, 2)), "-2.500e7");
+        assert_eq!(format!("{}", Num(f64::NAN, 2)), "NaN");
     }
 }

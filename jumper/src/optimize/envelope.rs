@@ -28,6 +28,7 @@ use serde::{Deserialize, Serialize};
 use super::InvalidOptimizeSetting;
 use crate::settings::{CURVES, Settings};
 use crate::simulate::Sample;
+use crate::summary::Num;
 
 /// One joint's isometric torques (N m, both legs lumped) and maximum speeds
 /// (rad/s) for extension and flexion.
@@ -293,18 +294,27 @@ pub struct Excursion {
 impl Excursion {
     /// One line for a report: which joint, by how much, when.
     pub fn describe(&self) -> String {
+        let n = |x| Num(x, 1);
         format!(
-            "the {} torque leaves its torque-velocity envelope by {:.1} N m at t = {:.3} s \
-             ({:.1} N m; {:.1} to {:.1} N m allowed at that speed), outside from t = {:.3} s",
-            self.joint, self.excess, self.time, self.torque, self.min, self.max, self.first_time
+            "the {} torque leaves its torque-velocity envelope by {} N m at t = {:.3} s \
+             ({} N m; {} to {} N m allowed at that speed), outside from t = {:.3} s",
+            self.joint,
+            n(self.excess),
+            self.time,
+            n(self.torque),
+            n(self.min),
+            n(self.max),
+            self.first_time
         )
     }
 
     /// A shorter line for the window, whose editor draws the envelope.
     pub fn brief(&self) -> String {
         format!(
-            "The {} torque leaves its torque-velocity envelope by {:.0} N m at t = {:.3} s",
-            self.joint, self.excess, self.time
+            "The {} torque leaves its torque-velocity envelope by {} N m at t = {:.3} s",
+            self.joint,
+            Num(self.excess, 0),
+            self.time
         )
     }
 }
