@@ -169,6 +169,13 @@ fn run_eom(q: &[f64], u: Option<&[f64]>, json: bool, settings: Option<&Path>) ->
         );
     }
     let report = jumper::report::EomReport::at(&model, &q, &u);
+    let overflowed = report.non_finite_terms();
+    if !overflowed.is_empty() {
+        eprintln!(
+            "warning: {} not finite at this state (the numbers overflow f64)",
+            overflowed.join(", ")
+        );
+    }
     if json {
         jumper::cli::print_out(&format!("{}\n", report.to_json()));
     } else {

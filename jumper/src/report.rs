@@ -19,6 +19,23 @@ pub struct EomReport {
 }
 
 impl EomReport {
+    /// Which computed terms hold a non-finite number (speeds near f64's
+    /// limit overflow the velocity-squared terms): `["coriolis"]`.
+    pub fn non_finite_terms(&self) -> Vec<&'static str> {
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        [
+            ("mass_matrix", self.mass_matrix.iter().all(|r| finite(r))),
+            ("coriolis", finite(&self.coriolis)),
+            ("gravity", finite(&self.gravity)),
+            ("com", finite(&self.com)),
+            ("com_jacobian", self.com_jacobian.iter().all(|r| finite(r))),
+        ]
+        .into_iter()
+        .filter(|(_, ok)| !ok)
+        .map(|(name, _)| name)
+        .collect()
+    }
+
     pub fn at(model: &eom::Model, q: &SVector<f64, NQ>, u: &SVector<f64, NQ>) -> Self {
         let e = model.eom(q, u);
         let com = model.com(q);

@@ -135,3 +135,28 @@ fn settings_give_the_model_of_their_model_table() {
     let out = run(["eom", "--q", "0,0,0,0", "--settings", "/nonexistent.toml"]);
     assert_eq!(out.status.code(), Some(2));
 }
+
+/// Speeds near f64's limit overflow the velocity-squared terms: the
+/// numbers are printed (as null in JSON) with a warning naming the term.
+#[test]
+fn overflowing_terms_are_named_in_a_warning() {
+    let out = run_ok([
+        "eom",
+        "--q",
+        "0,0.5,1.4,1.5",
+        "--u",
+        "1e308,1e308,0,0",
+        "--json",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("warning: coriolis not finite"), "{err}");
+    assert!(
+        json(&out)["coriolis"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|x| x.is_null())
+    );
+    let quiet = run_ok(["eom", "--q", "0,0.5,1.4,1.5", "--u", "1,1,0,0"]);
+    assert!(!String::from_utf8_lossy(&quiet.stderr).contains("warning"));
+}
