@@ -990,9 +990,8 @@ pub(crate) fn integrate<const N: usize, P: OdeProblem<Const<N>>>(
     Ok(match options.integrator {
         Integrator::Radau => {
             let mut stepper =
-                Radau5::with_config(ode, 0.0, y0, duration, &integrator_options, config).map_err(
-                    |kind| SimError::new(SimErrorKind::InvalidOptions(kind.to_string()), 0.0),
-                )?;
+                Radau5::with_config(ode, 0.0, y0, duration, &integrator_options, config)
+                    .map_err(|kind| SimError::new(failure_kind(kind, None), 0.0))?;
             let outcome = integrators::solve(&mut stepper, ode, output, events);
             let steps = recorded(&stepper, options);
             (outcome, steps)
