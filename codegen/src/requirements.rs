@@ -46,14 +46,8 @@ pub fn check(model: &Model, req: &Requirements) -> Result<(), String> {
 
     let joints: Vec<&str> = model.joints.iter().map(|j| j.name.as_str()).collect();
     if joints != req.joints {
-        let first_difference = (0..joints.len().max(req.joints.len()))
-            .find(|&i| joints.get(i) != req.joints.get(i))
-            .unwrap_or(0);
-        let place = model
-            .joints
-            .get(first_difference)
-            .or(model.joints.last())
-            .map_or_else(whole, |j| at(j.span));
+        let spans: Vec<Span> = model.joints.iter().map(|j| j.span).collect();
+        let place = place_of_difference(&joints, req.joints, &spans).map_or_else(whole, at);
         errors.push(format!(
             "{place}: error: {}",
             needs(
@@ -99,14 +93,8 @@ pub fn check(model: &Model, req: &Requirements) -> Result<(), String> {
 
     let points: Vec<&str> = model.points.iter().map(|p| p.name.as_str()).collect();
     if !points.starts_with(req.points) {
-        let first_difference = (0..req.points.len())
-            .find(|&i| points.get(i) != req.points.get(i))
-            .unwrap_or(0);
-        let place = model
-            .points
-            .get(first_difference)
-            .or(model.points.last())
-            .map_or_else(whole, |p| at(p.span));
+        let spans: Vec<Span> = model.points.iter().map(|p| p.span).collect();
+        let place = place_of_difference(&points, req.points, &spans).map_or_else(whole, at);
         errors.push(format!(
             "{place}: error: {}",
             needs(
@@ -147,6 +135,16 @@ pub fn check(model: &Model, req: &Requirements) -> Result<(), String> {
     } else {
         Err(errors.join("\n"))
     }
+}
+
+/// Where `found` first differs from `wanted`: the span of that item of
+/// `found`, or of its last when `found` is the shorter; `None` when it has
+/// none.
+fn place_of_difference(found: &[&str], wanted: &[&str], spans: &[Span]) -> Option<Span> {
+    let i = (0..found.len().max(wanted.len()))
+        .find(|&i| found.get(i) != wanted.get(i))
+        .unwrap_or(0);
+    spans.get(i).or(spans.last()).copied()
 }
 
 /// `a, b, c`, or `none`.
