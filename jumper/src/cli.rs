@@ -482,8 +482,7 @@ fn timing_of(n: u32, mut times: Vec<Duration>) -> Timing {
     }
 }
 
-/// Writes `timeseries.csv` and the images into `dir`; returns the files written.
-/// Writes the time series and the plots into `dir`, adding each file
+/// Writes `timeseries.csv` and the images into `dir`, adding each file
 /// written to `files` (those before a failure stay listed).
 fn write_outputs(dir: &Path, result: &SimResult, files: &mut Vec<PathBuf>) -> Result<(), String> {
     if dir.exists() && !dir.is_dir() {

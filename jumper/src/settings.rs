@@ -33,8 +33,8 @@
 //!   (`jumper/models/jumper.model`; `m_trunk = 60.0`, `l_shank = 0.43`,
 //!   `g = 1.62`, ...), each in the unit the model file gives it. Absent: its
 //!   defaults. Masses, inertias and `g` must be positive, lengths not
-//!   negative. The structure
-//!   (bodies, joints) is the model file's; change that there and rebuild.
+//!   negative. The structure (bodies, joints) is the model file's; change
+//!   that there and rebuild.
 //! - `[activation]`: activation dynamics in front of the joints (seed
 //!   Eq. 3): `tau_rise`, `tau_fall` (s; default 20 and 200 ms), the
 //!   generators' peak torques `extension`, `flexion` (N m, four each;

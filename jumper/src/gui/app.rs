@@ -850,7 +850,7 @@ fn split_v(r: Rect, h: f32, gap: f32) -> (Rect, Rect) {
 
 /// The Optimization panel's budget for these settings: their `[optimize]`
 /// `budget_seconds` (30 s without the table), inside the field's range.
-pub(crate) fn budget_of(settings: &Settings) -> f64 {
+fn budget_of(settings: &Settings) -> f64 {
     let seconds = settings
         .optimize
         .as_ref()
