@@ -87,6 +87,19 @@ pub(crate) const OUTPUT_NAMES: [&str; 6] = [
 
 const ITEMS: &str = "parameter, gravity, body, joint, actuator, point or output";
 
+/// Units a model file might be written in that are not SI. A `[unit]` is
+/// for the reader and never converted, so `48.5 [cm]` would be 48.5 m.
+const NON_SI_UNITS: [&str; 13] = [
+    "cm", "mm", "km", "g", "deg", "degree", "degrees", "lb", "lbs", "in", "ft", "min", "ms",
+];
+
+/// The first word of `unit` that is a non-SI unit, if any (`kg m^2`: none;
+/// `g cm^2`: `g`).
+fn non_si_word(unit: &str) -> Option<&str> {
+    unit.split(|c: char| !c.is_ascii_alphabetic())
+        .find(|w| NON_SI_UNITS.contains(w))
+}
+
 /// The words that begin an item: inside a block, one not followed by `=`
 /// means the block's `}` is missing.
 const ITEM_WORDS: [&str; 9] = [
@@ -303,7 +316,18 @@ impl Parser {
         let unit = match self.peek_tok() {
             Tok::Unit(u) => {
                 let u = u.clone();
+                let at = self.span();
                 self.bump();
+                if let Some(word) = non_si_word(&u) {
+                    self.soft(
+                        at,
+                        format!(
+                            "unit [{u}] of parameter `{name}` is not SI (`{word}`): units are \
+                             not converted, and every number is read in m, kg, s and rad \
+                             (48.5 cm is 0.485 [m])"
+                        ),
+                    );
+                }
                 Some(u)
             }
             _ => None,

@@ -451,6 +451,23 @@ fn non_positive_mass_and_inertia() {
     );
 }
 
+/// A unit is never converted: one that is not SI is an error, not 48.5 m
+/// of thigh.
+#[test]
+fn a_unit_that_is_not_si_is_an_error() {
+    let src = format!("{HEAD}parameter l = 48.5 [cm] \"thigh\"\n{A}{JA}");
+    assert_eq!(
+        all(&src),
+        [
+            "4:20: unit [cm] of parameter `l` is not SI (`cm`): units are not converted, and every number is read in m, kg, s and rad (48.5 cm is 0.485 [m])"
+        ]
+    );
+    let inertia = format!("{HEAD}parameter i = 1 [g cm^2]\n{A}{JA}");
+    assert!(all(&inertia)[0].contains("(`g`)"));
+    let si = format!("{HEAD}parameter i = 1 [kg m^2]\nparameter w = 2 [rad/s]\n{A}{JA}");
+    assert!(parse(&si, "t.model").is_ok());
+}
+
 /// A bad number held in a parameter: the message gives the parameter's
 /// line, where the number is.
 #[test]
