@@ -299,6 +299,7 @@ impl Parser {
     fn parameter(&mut self) -> PResult<Parameter> {
         let (name, span) = self.ident("a parameter name after `parameter`")?;
         self.expect(&Tok::Eq, "'=' after parameter name")?;
+        let line = self.span().line;
         let default =
             self.signed_number(&format!("a number as the default of parameter `{name}`"))?;
         if matches!(
@@ -312,6 +313,31 @@ impl Parser {
                     "the default of parameter `{name}` must be a plain number (no expressions), found {t}"
                 ),
             ));
+        }
+        // Two slips that read as the next item otherwise: a decimal comma
+        // (`16,944`) and a unit without its brackets (`16.944 kg`).
+        match self.peek_tok() {
+            Tok::Comma => {
+                return Err(Diag::new(
+                    self.span(),
+                    format!(
+                        "the default of parameter `{name}` is followed by ',': write decimals \
+                         with a point (16.944, not 16,944)"
+                    ),
+                ));
+            }
+            // On the same line: a misspelt next item is the item's error.
+            Tok::Ident(w) if self.span().line == line && !ITEM_WORDS.contains(&w.as_str()) => {
+                let w = w.clone();
+                return Err(Diag::new(
+                    self.span(),
+                    format!(
+                        "`{w}` after the default of parameter `{name}`: a unit goes in brackets, \
+                         [{w}]"
+                    ),
+                ));
+            }
+            _ => {}
         }
         let unit = match self.peek_tok() {
             Tok::Unit(u) => {

@@ -468,6 +468,24 @@ fn a_unit_that_is_not_si_is_an_error() {
     assert!(parse(&si, "t.model").is_ok());
 }
 
+/// A decimal comma and a unit without brackets are named as such, not as
+/// a strange next item.
+#[test]
+fn a_decimal_comma_and_a_bare_unit_say_what_they_are() {
+    assert_eq!(
+        first(&format!("{HEAD}parameter m = 16,944 [kg]\n{A}{JA}")),
+        "t.model:4:17: error: the default of parameter `m` is followed by ',': write decimals with a point (16.944, not 16,944)"
+    );
+    assert_eq!(
+        first(&format!("{HEAD}parameter m = 16.944 kg\n{A}{JA}")),
+        "t.model:4:22: error: `kg` after the default of parameter `m`: a unit goes in brackets, [kg]"
+    );
+    // The next item straight after a default is fine, and a misspelt one
+    // on the next line is the item's error.
+    assert!(parse(&format!("{HEAD}parameter m = 2\n{A}{JA}"), "t.model").is_ok());
+    assert!(first(&format!("{HEAD}parameter m = 2\nbodies a {{}}\n")).contains("expected an item"));
+}
+
 /// A bad number held in a parameter: the message gives the parameter's
 /// line, where the number is.
 #[test]
