@@ -101,11 +101,18 @@ fn build(model_path: &str, out_name: &str, requirements: Option<&Requirements>) 
             // The path as the user finds it from anywhere: build scripts
             // run in the package's folder, so `models/x.model` alone reads
             // wrong from the workspace root.
+            // Only where a line starts with it (`path:line:col: ...`).
             let e = match std::env::var("CARGO_MANIFEST_DIR") {
-                Ok(dir) => e.replace(
-                    model_path,
-                    &Path::new(&dir).join(model_path).display().to_string(),
-                ),
+                Ok(dir) => {
+                    let full = Path::new(&dir).join(model_path).display().to_string();
+                    e.lines()
+                        .map(|line| match line.strip_prefix(model_path) {
+                            Some(rest) => format!("{full}{rest}"),
+                            None => line.to_string(),
+                        })
+                        .collect::<Vec<_>>()
+                        .join("\n")
+                }
                 Err(_) => e,
             };
             eprintln!("{e}");

@@ -279,7 +279,14 @@ pub fn run_simulate(args: &SimulateArgs) -> ExitCode {
     };
     // The options are the command line's, not the file's: no file name.
     if let Err(e) = simulate::check_options(&options, settings.controls.duration) {
-        return fail(EXIT_USAGE, &format!("{e} (--rtol, --atol, --step)"));
+        return fail(
+            EXIT_USAGE,
+            &format!(
+                "{e} (--rtol, --atol and --step, with {}'s controls.duration {} s)",
+                args.settings.display(),
+                settings.controls.duration
+            ),
+        );
     }
     let jumper = match Jumper::new(&settings) {
         Ok(j) => j,
@@ -312,6 +319,11 @@ pub fn run_simulate(args: &SimulateArgs) -> ExitCode {
     let error_text = error
         .as_ref()
         .map(|e| format!("{}: {e}", args.settings.display()));
+    // The JSON's `error` holds a failed write too (after the simulation's).
+    let json_error = match (&error_text, &write_error) {
+        (Some(e), Some(w)) => Some(format!("{e}; {w}")),
+        (e, w) => e.clone().or_else(|| w.clone()),
+    };
     if args.json {
         let report = JsonReport {
             settings: args.settings.display().to_string(),
@@ -322,7 +334,7 @@ pub fn run_simulate(args: &SimulateArgs) -> ExitCode {
             envelope: &excursions,
             warnings,
             timing,
-            error: error_text.clone(),
+            error: json_error,
             files: files.iter().map(|p| p.display().to_string()).collect(),
         };
         match serde_json::to_string_pretty(&report) {
@@ -499,8 +511,7 @@ fn write_outputs(dir: &Path, result: &SimResult, files: &mut Vec<PathBuf>) -> Re
         .and_then(|()| write_atomically(&csv_path, &csv))
         .map_err(|e| format!("cannot write {}: {e}", csv_path.display()))?;
     files.push(csv_path);
-    files.extend(crate::plots::write_all(dir, result)?);
-    Ok(())
+    crate::plots::write_all(dir, result, files)
 }
 
 /// Writes a report to standard output. A reader that closed the pipe

@@ -399,11 +399,11 @@ fn write_figure(
 
 /// Writes `joint_angles`, `ground_forces`, `com_height` and `filmstrip`
 /// (and with activation dynamics `activations`), each as `.png` and `.svg`,
-/// into `dir`; returns the files written.
-pub fn write_all(dir: &Path, result: &SimResult) -> Result<Vec<PathBuf>, String> {
+/// into `dir`, adding each figure written to `files` (so that those before
+/// a failure are still listed).
+pub fn write_all(dir: &Path, result: &SimResult, files: &mut Vec<PathBuf>) -> Result<(), String> {
     register_fonts()?;
     let samples = &result.samples;
-    let mut files = Vec::new();
     let mut plots = vec![
         ("joint_angles", joint_angles(samples)),
         ("ground_forces", ground_forces(samples)),
@@ -429,5 +429,5 @@ pub fn write_all(dir: &Path, result: &SimResult) -> Result<Vec<PathBuf>, String>
         |a| draw_filmstrip(a, samples),
         |a| draw_filmstrip(a, samples),
     )?);
-    Ok(files)
+    Ok(())
 }

@@ -736,14 +736,20 @@ fn key_line_offset(text: &str, key: &str) -> Option<usize> {
     let segments: Vec<&str> = key.split('.').collect();
     // Longest table first: `[a.b.c]` holding `d`, then `[a.b]` holding `c.d`.
     (1..segments.len()).rev().find_map(|split| {
-        let header = format!("[{}]", segments[..split].join("."));
+        let table = segments[..split].join(".");
         let inner = segments[split..].join(".");
         let mut offset = 0;
         let mut in_table = false;
         for line in text.split_inclusive('\n') {
             let code = line.split('#').next().unwrap_or("").trim();
-            if code.starts_with('[') {
-                in_table = code == header;
+            if let Some(header) = code.strip_prefix('[') {
+                // `[ optimize . envelope ]` is `[optimize.envelope]`.
+                let name: Vec<&str> = header
+                    .trim_end_matches(']')
+                    .split('.')
+                    .map(str::trim)
+                    .collect();
+                in_table = name.join(".") == table;
             } else if in_table
                 && let Some(rest) = code.strip_prefix(inner.as_str())
                 && rest.trim_start().starts_with('=')
@@ -990,17 +996,7 @@ fn nodes_array(
 /// `/dev/null` with a regular file). A hard link still parts from its other
 /// names, as with every editor that saves by renaming.
 pub fn atomic_target(path: &Path) -> io::Result<PathBuf> {
-    let target = match fs::symlink_metadata(path) {
-        Ok(meta) if meta.file_type().is_symlink() => match fs::canonicalize(path) {
-            Ok(resolved) => resolved,
-            // A link to a file not made yet: make it where the link points.
-            Err(_) => {
-                let link = fs::read_link(path)?;
-                path.parent().map_or(link.clone(), |dir| dir.join(link))
-            }
-        },
-        _ => path.to_path_buf(),
-    };
+    let target = follow_links(path)?;
     match fs::metadata(&target) {
         Ok(meta) if !meta.is_file() => Err(io::Error::new(
             io::ErrorKind::InvalidInput,
@@ -1012,6 +1008,32 @@ pub fn atomic_target(path: &Path) -> io::Result<PathBuf> {
         )),
         _ => Ok(target),
     }
+}
+
+/// Most links followed before a save gives up (as the kernel's ELOOP).
+const MAX_LINKS: usize = 40;
+
+/// `path` with every symbolic link followed, one at a time (each relative
+/// to its own folder), to the file at the end of the chain, which need not
+/// exist yet (a link to a file not made): a loop is an error, not a link
+/// replaced by a regular file.
+fn follow_links(path: &Path) -> io::Result<PathBuf> {
+    let mut at = path.to_path_buf();
+    for _ in 0..MAX_LINKS {
+        match fs::symlink_metadata(&at) {
+            Ok(meta) if meta.file_type().is_symlink() => {
+                let link = fs::read_link(&at)?;
+                at = match at.parent() {
+                    Some(dir) => dir.join(link),
+                    None => link,
+                };
+            }
+            _ => return Ok(at),
+        }
+    }
+    Err(io::Error::other(format!(
+        "more than {MAX_LINKS} symbolic links in a row (a loop?): not saved"
+    )))
 }
 
 /// Distinguishes temporary files of concurrent saves within one process.
@@ -1325,6 +1347,28 @@ hip   = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10.5]
             Settings::load(dir.join("made-later.toml")).unwrap(),
             Settings::default()
         );
+        // A chain of links to a file not made yet: made at the chain's end.
+        let (chain, middle) = (dir.join("chain.toml"), dir.join("middle.toml"));
+        std::os::unix::fs::symlink("middle.toml", &chain).unwrap();
+        std::os::unix::fs::symlink("fresh.toml", &middle).unwrap();
+        awkward_settings().save(&chain).unwrap();
+        assert!(
+            fs::symlink_metadata(&middle)
+                .unwrap()
+                .file_type()
+                .is_symlink()
+        );
+        assert_bitwise_equal(
+            &awkward_settings(),
+            &Settings::load(dir.join("fresh.toml")).unwrap(),
+        );
+        // A loop is refused, and its links stay links.
+        let (a, b) = (dir.join("a.toml"), dir.join("b.toml"));
+        std::os::unix::fs::symlink("b.toml", &a).unwrap();
+        std::os::unix::fs::symlink("a.toml", &b).unwrap();
+        let e = Settings::default().save(&a).unwrap_err();
+        assert!(e.to_string().contains("a loop"), "{e}");
+        assert!(fs::symlink_metadata(&b).unwrap().file_type().is_symlink());
         // A socket (as a device or pipe) is not replaced.
         let socket = dir.join("socket.toml");
         let _listener = std::os::unix::net::UnixListener::bind(&socket).unwrap();

@@ -265,20 +265,27 @@ impl Summary {
         let mut w = Vec::new();
         if self.ground_pulls() {
             w.push(format!(
-                "F_N is negative at some time (min {:.2} N at t = {:.3} s): the ground would have to pull",
-                self.min_normal_force, self.min_normal_force_time
+                "F_N is negative at some time (min {} N at t = {:.3} s): the ground would have to pull",
+                Num(self.min_normal_force, 2),
+                self.min_normal_force_time
             ));
         }
         for v in &self.hyperextension {
             w.push(format!(
-                "The {} is hyperextended: past {:.1}° from t = {:.3} s (extreme {:.1}°)",
-                v.joint, v.limit_deg, v.time, v.extreme_deg
+                "The {} is hyperextended: past {:.1}° from t = {:.3} s (extreme {}°)",
+                v.joint,
+                v.limit_deg,
+                v.time,
+                Num(v.extreme_deg, 1)
             ));
         }
         for v in &self.hyperflexion {
             w.push(format!(
-                "The {} is hyperflexed: past {:.1}° from t = {:.3} s (extreme {:.1}°)",
-                v.joint, v.limit_deg, v.time, v.extreme_deg
+                "The {} is hyperflexed: past {:.1}° from t = {:.3} s (extreme {}°)",
+                v.joint,
+                v.limit_deg,
+                v.time,
+                Num(v.extreme_deg, 1)
             ));
         }
         if !self.clean_takeoff() {
@@ -381,15 +388,21 @@ impl Summary {
     }
 }
 
-/// A number with `.1` decimals, or in scientific notation from 1e7 on: a
-/// run that blew up reaches 1e300, which fixed point prints with 300 digits.
-/// Honours the width, alignment and `+` flag of its format.
+/// `Num(x, decimals)`: `x` with `decimals` decimals, or in scientific
+/// notation from 1e7 on: a run that blew up reaches 1e300, which fixed point
+/// prints with 300 digits. Honours the width, alignment and `+` flag of its
+/// format; the decimals are its own (a format's precision would truncate).
 pub(crate) struct Num(pub f64, pub usize);
 
 impl std::fmt::Display for Num {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let Num(x, decimals) = *self;
-        let sign = if f.sign_plus() && x >= 0.0 { "+" } else { "" };
+        // `-0.0` keeps its own sign (as std prints it), and NaN none.
+        let sign = if f.sign_plus() && x.is_sign_positive() && !x.is_nan() {
+            "+"
+        } else {
+            ""
+        };
         let text = if x.abs() >= 1e7 {
             format!("{sign}{x:.3e}")
         } else {
@@ -411,5 +424,6 @@ mod num_tests {
         assert_eq!(format!("{:>10}", Num(6.4e300, 2)), " 6.400e300");
         assert_eq!(format!("{}", Num(-2.5e7, 2)), "-2.500e7");
         assert_eq!(format!("{}", Num(f64::NAN, 2)), "NaN");
+        assert_eq!(format!("{:+}", Num(-0.0, 2)), format!("{:+.2}", -0.0));
     }
 }

@@ -228,7 +228,10 @@ fn a_tolerance_of_one_or_more_is_refused_by_its_flag() {
         assert_eq!(out.status.code(), Some(2), "{flag} {value}");
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains("must be below 1"), "{err}");
-        assert!(!err.contains("task1-no-passive"), "blames the file: {err}");
+        assert!(
+            err.starts_with("error: invalid simulation options"),
+            "blames the file: {err}"
+        );
     }
 }
 
@@ -237,8 +240,8 @@ fn a_tolerance_of_one_or_more_is_refused_by_its_flag() {
 #[test]
 fn an_output_that_cannot_be_written_keeps_the_report() {
     let dir = scratch("unwritable-plot");
-    // A directory where a plot should go.
-    std::fs::create_dir_all(dir.join("joint_angles.png")).unwrap();
+    // A directory where the second plot should go.
+    std::fs::create_dir_all(dir.join("ground_forces.png")).unwrap();
     let out = run([
         "simulate",
         "--settings",
@@ -249,8 +252,10 @@ fn an_output_that_cannot_be_written_keeps_the_report() {
     assert_eq!(out.status.code(), Some(2));
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("max jump height"), "no report: {text}");
+    // The files written before the failure are listed.
     assert!(text.contains("timeseries.csv"), "{text}");
-    assert!(String::from_utf8_lossy(&out.stderr).contains("joint_angles.png"));
+    assert!(text.contains("joint_angles.svg"), "{text}");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("ground_forces.png"));
 
     let file = dir.join("a-file");
     std::fs::write(&file, b"x").unwrap();
@@ -272,7 +277,8 @@ fn a_partial_run_says_so_at_the_top_of_its_report() {
     let dir = scratch("blow-up");
     let path = dir.join("huge.toml");
     let mut s = jumper::settings::Settings::load(example("task1-no-passive")).unwrap();
-    s.controls.hip[0] = 1e9;
+    // Fails at once (1e9 ran to the 200 000-step cap: 34 s of a debug build).
+    s.controls.hip[0] = -1e300;
     s.save(&path).unwrap();
     let out = run(["simulate", "--settings", path.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(1));

@@ -799,6 +799,12 @@ fn stop_ends_an_optimization_early_with_its_best() {
         before,
         "the editor's file kept"
     );
+    // A name of the user's own stays when the settings are saved again.
+    let custom = dir.path().join("custom.toml").display().to_string();
+    h.state_mut().best_field = custom.clone();
+    h.state_mut().perform(jumper::gui::app::Action::Save);
+    h.run();
+    assert_eq!(h.state().best_field, custom);
     // After the run, Undo works again: the budget goes back to the default.
     click(&mut h, "Undo");
     assert_eq!(h.state().optimization_budget(), 30.0);

@@ -146,6 +146,10 @@ fn the_optimize_table_loads_saves_and_is_checked() {
     assert_eq!(e.key(), Some("optimize.friction_coefficient"), "{e}");
     // At the key's own line, not the table's header.
     assert_eq!(e.line, line_of(&bad, "friction_coefficient"), "{e}");
+    // A header written with spaces is the same table.
+    let spaced = bad.replace("[optimize]\n", "[ optimize ]\n");
+    let e = Settings::from_toml_str(&spaced, "opt.toml").unwrap_err();
+    assert_eq!(e.line, line_of(&spaced, "friction_coefficient"), "{e}");
     let nested = text.replace("extension_t0 = 450.0", "extension_t0 = -450.0");
     let e = Settings::from_toml_str(&nested, "opt.toml").unwrap_err();
     assert_eq!(e.key(), Some("optimize.envelope.knee.extension_t0"), "{e}");

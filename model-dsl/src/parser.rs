@@ -412,8 +412,10 @@ impl Parser {
                 break;
             }
             // The end of the file, or the next item (`body trunk {`, not a
-            // key such as a point's `body = foot`): a `}` is missing.
-            let next_item = matches!(self.peek_tok(), Tok::Ident(w) if ITEM_WORDS.contains(&w.as_str()))
+            // key of this block such as a point's `body = foot`, even one
+            // missing its `=`): a `}` is missing.
+            let next_item = matches!(self.peek_tok(), Tok::Ident(w)
+                    if ITEM_WORDS.contains(&w.as_str()) && !allowed.contains(&w.as_str()))
                 && self.peek2_tok() != Some(&Tok::Eq);
             if self.peek_tok() == &Tok::Eof || next_item {
                 return Err(self.expected(&format!(

@@ -140,6 +140,12 @@ fn unclosed_things() {
         ))),
         "t.model:5:1: error: expected '}' to close body `a` (opened at 4:8), found name `joint`"
     );
+    // A key of the block missing its `=` is that key's error.
+    let actuator = "actuator k { joint j positive = extension }\n";
+    assert_eq!(
+        first(&with(&format!("{A}{JA}{actuator}"))),
+        "t.model:6:20: error: expected '=' after key `joint`, found name `j`"
+    );
     // A point's `body = ...` key is a key, not the next item.
     let point = "point p { body = a at = (0, 0) }\n";
     assert!(parse(&with(&format!("{A}{JA}{point}")), "t.model").is_ok());

@@ -451,15 +451,26 @@ impl JumperApp {
             ));
             return;
         }
+        // No height in the message: during a run the best saved is the last
+        // one sent (every 250 ms), which the progress's height may be ahead of.
         match best.save(&path) {
             Ok(()) => self.info(format!(
-                "Saved the best jump ({}) to {}; the editor keeps its settings.",
-                self.optimization
-                    .best_height
-                    .map_or_else(|| "height unknown".to_string(), |h| format!("{h:.3} m")),
+                "Saved the best jump so far to {}; the editor keeps its settings.",
                 path.display()
             )),
             Err(e) => self.error(format!("Save the best jump failed: {e}")),
+        }
+    }
+
+    /// The best-file field follows the settings file (`x.toml` ->
+    /// `x-best.toml`) unless the user typed a name of their own.
+    fn follow_best_field(&mut self, settings_file: &Path) {
+        let suggested = self
+            .current_file
+            .as_deref()
+            .map_or_else(|| DEFAULT_BEST_FILE.to_string(), best_file_for);
+        if self.best_field == suggested {
+            self.best_field = best_file_for(settings_file);
         }
     }
 
@@ -492,7 +503,7 @@ impl JumperApp {
             Ok(()) => {
                 self.baseline = self.settings.clone();
                 self.info(format!("Saved {}", path.display()));
-                self.best_field = best_file_for(&path);
+                self.follow_best_field(&path);
                 self.current_file = Some(path);
             }
             Err(e) => self.error(format!("Save failed: {e}")),
@@ -514,7 +525,7 @@ impl JumperApp {
                 self.activation_off = None;
                 self.baseline = self.settings.clone();
                 self.info(format!("Loaded {}", path.display()));
-                self.best_field = best_file_for(&path);
+                self.follow_best_field(&path);
                 self.current_file = Some(path);
             }
             Err(e) => self.error(format!("Load failed (current work kept): {e}")),

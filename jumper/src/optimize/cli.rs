@@ -51,9 +51,9 @@ pub struct OptimizeArgs {
     /// optimize.budget_seconds, 30).
     #[arg(long, value_name = "SECONDS")]
     pub budget: Option<f64>,
-    /// Evaluation budget (reproducible runs); default the file's
-    /// optimize.max_evaluations (0: none). At least 1; a run may overshoot
-    /// by one batch of derivative evaluations (about 20-40).
+    /// Evaluation budget, at least 1 (reproducible runs); default the
+    /// file's optimize.max_evaluations, where 0 means none. A run may
+    /// overshoot by one batch of derivative evaluations (about 20-40).
     #[arg(long, value_name = "N", value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
     pub evaluations: Option<usize>,
     /// Seed of the random streams (default the file's optimize.seed, 1).
