@@ -340,6 +340,26 @@ impl Settings {
         })
     }
 
+    /// Whether `other` moves the jumper as these settings do: the two
+    /// differ at most in the `[optimize]` table, which only the optimizer
+    /// and the envelope warnings read.
+    pub fn same_motion(&self, other: &Settings) -> bool {
+        // Destructured so that a new field has to be sorted in here.
+        let Settings {
+            pose,
+            passive,
+            controls,
+            model,
+            activation,
+            optimize: _,
+        } = self;
+        *pose == other.pose
+            && *passive == other.passive
+            && *controls == other.controls
+            && *model == other.model
+            && *activation == other.activation
+    }
+
     /// These settings with curve `j` locked or freed: the `[optimize]`
     /// table's `free_curves` rewritten in joint order, the table created if
     /// there is none and dropped when it is left holding only defaults.

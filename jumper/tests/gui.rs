@@ -718,6 +718,32 @@ fn the_budget_field_takes_the_files_budget() {
     assert_eq!(h.state().optimization_budget(), 90.0);
 }
 
+/// A lock or a budget leaves the motion as it is: the faint previous run
+/// stays the jump before the last torque edit, not the current one again.
+#[test]
+fn a_lock_or_a_budget_keeps_the_previous_run() {
+    let mut h = harness(JumperApp::new());
+    let start = h.state().settings.clone();
+    drag_node(&mut h, KNEE, 5, -60.0);
+    assert_ne!(h.state().settings, start, "the drag changed the knee");
+    let previous =
+        |h: &Harness<'_, JumperApp>| h.state().previous.as_ref().map(|run| run.settings.clone());
+    assert_eq!(previous(&h), Some(start.clone()));
+    click(&mut h, "Lock toe");
+    assert!(h.state().settings.curve_locked(0));
+    assert_eq!(previous(&h), Some(start.clone()), "after a lock");
+    click(&mut h, "Optimization");
+    h.get_by_label("Budget (s)").set_value_accesskit(45.0);
+    h.run();
+    assert_eq!(h.state().optimization_budget(), 45.0);
+    assert_eq!(previous(&h), Some(start), "after a budget edit");
+    // A torque edit after them moves the previous run on as before.
+    click(&mut h, "Simulation");
+    let edited = h.state().settings.clone();
+    drag_node(&mut h, KNEE, 6, -60.0);
+    assert_eq!(previous(&h), Some(edited));
+}
+
 /// Activation switched off in one file and on again after loading another
 /// starts from that file's table (here the defaults), not the first's.
 #[test]

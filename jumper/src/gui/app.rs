@@ -309,8 +309,13 @@ impl JumperApp {
     }
 
     /// Records the state before an edit (undo, the faint previous run).
+    /// An edit that leaves the motion as it was (a lock, the budget) keeps
+    /// the previous run: the current one would only draw itself twice.
     fn record(&mut self, before: &Settings) {
         self.history.record(before);
+        if before.same_motion(&self.settings) {
+            return;
+        }
         if let Some(run) = &self.run {
             self.previous = Some(run.clone());
         }
