@@ -73,6 +73,8 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use toml::Spanned;
 
+mod layout;
+
 /// The `format` string of the files this version reads and writes.
 pub const FORMAT: &str = "jumper-settings/1";
 
@@ -424,16 +426,49 @@ impl Settings {
         text
     }
 
+    /// The settings as TOML text in the layout of `old`, the text of the
+    /// settings file they replace: its comments, blank lines, key order and
+    /// the spelling of unchanged numbers are kept, and only changed values
+    /// are rewritten. When `old` is not a settings file (no `format` key of
+    /// [`FORMAT`]), or the merge would not read back as these settings, the
+    /// fresh [`Settings::to_toml_string`] text.
+    pub fn to_toml_text_like(&self, old: &str) -> String {
+        let fresh = self.to_toml_string();
+        let is_settings_file = old
+            .parse::<toml::Table>()
+            .is_ok_and(|t| t.get("format").and_then(|f| f.as_str()) == Some(FORMAT));
+        if !is_settings_file {
+            return fresh;
+        }
+        match layout::keep_layout(old, &fresh) {
+            Some(merged)
+                if Settings::from_toml_str(&merged, "").is_ok_and(|back| back == *self) =>
+            {
+                merged
+            }
+            _ => fresh,
+        }
+    }
+
     /// Validates, then writes the settings to `path` atomically: a temporary
     /// file in the same directory is written and flushed to disk, then renamed
     /// over `path`. On any error `path` is left as it was and the temporary
     /// file is removed.
+    ///
+    /// Saving over a settings file keeps its comments and layout: only the
+    /// values that changed are rewritten ([`Settings::to_toml_text_like`]).
     pub fn save(&self, path: impl AsRef<Path>) -> Result<(), SettingsError> {
         let path = path.as_ref();
         let origin = path.display().to_string();
         self.check()
             .map_err(|p| p.locate("", &origin, &Spans::default()))?;
-        write_atomically(path, self.to_toml_string().as_bytes()).map_err(|source| {
+        // A file that cannot be read is replaced whole, as before: the
+        // write that follows reports what is wrong with the path.
+        let text = match fs::read_to_string(path) {
+            Ok(old) => self.to_toml_text_like(&old),
+            Err(_) => self.to_toml_string(),
+        };
+        write_atomically(path, text.as_bytes()).map_err(|source| {
             SettingsError::new(
                 &origin,
                 SettingsErrorKind::Io {
@@ -1341,6 +1376,71 @@ hip   = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10.5]
         let mode = fs::metadata(&path).unwrap().permissions().mode() & 0o777;
         assert_eq!(mode, 0o640);
         fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// A user's file, saved over after one node and one switch changed:
+    /// two lines differ, the comments stay, and it loads as what was saved.
+    #[test]
+    fn saving_over_a_file_keeps_its_comments_and_changes_only_what_changed() {
+        let dir = scratch_dir("layout");
+        let path = dir.join("mine.toml");
+        let mine = "\
+# Task 3, my deeper squat.
+format = \"jumper-settings/1\"
+[pose]
+ankle = 30   # the lab's default
+knee = 95
+hip = 90
+[passive]
+ground = true
+ligament = false
+[controls]
+duration = 0.5
+toe   = [80, 80, 80, 80, 80, 80, 80, 80, 80, 80]
+ankle = [0, 0, 0, 0, 0, 0, 0, 0, 0, 0]
+knee  = [
+  150, 150, 150, 150, 150,  # hold
+  150, 150, 150, 150, 150,
+]
+hip   = [100, 100, 100, 100, 100, 100, 100, 100, 100, 100]
+";
+        fs::write(&path, mine).unwrap();
+        let mut s = Settings::load(&path).unwrap();
+        s.controls.knee[5] = 212.25;
+        s.passive.ligament = true;
+        s.save(&path).unwrap();
+        let saved = fs::read_to_string(&path).unwrap();
+        let expect = mine.replace("ligament = false", "ligament = true").replace(
+            "  150, 150, 150, 150, 150,\n]",
+            "  212.25, 150, 150, 150, 150,\n]",
+        );
+        assert_eq!(saved, expect);
+        assert_bitwise_equal(&Settings::load(&path).unwrap(), &s);
+        // A table the settings gain is added; one they lose goes.
+        let locked = s.with_curve_locked(0, true);
+        locked.save(&path).unwrap();
+        let saved = fs::read_to_string(&path).unwrap();
+        assert!(saved.starts_with("# Task 3, my deeper squat."), "{saved}");
+        assert!(saved.contains("[optimize]"), "{saved}");
+        assert_eq!(Settings::load(&path).unwrap(), locked);
+        s.save(&path).unwrap();
+        assert_eq!(fs::read_to_string(&path).unwrap(), expect);
+    }
+
+    /// Over a file that is not a settings file (or not TOML) a save writes
+    /// the settings' own text, comments and all.
+    #[test]
+    fn saving_over_another_file_writes_fresh_text() {
+        let dir = scratch_dir("fresh");
+        for old in ["[pose\nnot toml", "# someone's config\n[pose]\nankle = 3\n"] {
+            let path = dir.join("other.toml");
+            fs::write(&path, old).unwrap();
+            awkward_settings().save(&path).unwrap();
+            assert_eq!(
+                fs::read_to_string(&path).unwrap(),
+                awkward_settings().to_toml_string()
+            );
+        }
     }
 
     #[cfg(unix)]
