@@ -770,7 +770,7 @@ impl Problem {
             .0
             .get(&self.key)
             .map(|span| span.start)
-            .or_else(|| key_line_offset(text, &self.key))
+            .or_else(|| key_offset(text, &self.key))
             .or_else(|| spans.find(&self.key).map(|span| span.start));
         if let Some(offset) = offset {
             let (line, column) = line_column(text, offset);
@@ -781,40 +781,25 @@ impl Problem {
     }
 }
 
-/// Where `key = ...` of a nested table is written (`optimize.starts` under
-/// `[optimize]`, `optimize.envelope.knee.extension_t0` under
-/// `[optimize.envelope.knee]`), for the keys of tables read whole rather
-/// than key by key; `None` when it is not written so (then the table's
-/// span is the place). Indices (`free_curves[1]`) locate their key.
-fn key_line_offset(text: &str, key: &str) -> Option<usize> {
-    let key = key.split('[').next()?;
-    let segments: Vec<&str> = key.split('.').collect();
-    // Longest table first: `[a.b.c]` holding `d`, then `[a.b]` holding `c.d`.
-    (1..segments.len()).rev().find_map(|split| {
-        let table = segments[..split].join(".");
-        let inner = segments[split..].join(".");
-        let mut offset = 0;
-        let mut in_table = false;
-        for line in text.split_inclusive('\n') {
-            let code = line.split('#').next().unwrap_or("").trim();
-            if let Some(header) = code.strip_prefix('[') {
-                // `[ optimize . envelope ]` is `[optimize.envelope]`.
-                let name: Vec<&str> = header
-                    .trim_end_matches(']')
-                    .split('.')
-                    .map(str::trim)
-                    .collect();
-                in_table = name.join(".") == table;
-            } else if in_table
-                && let Some(rest) = code.strip_prefix(inner.as_str())
-                && rest.trim_start().starts_with('=')
-            {
-                return Some(offset + (line.len() - line.trim_start().len()));
-            }
-            offset += line.len();
-        }
-        None
-    })
+/// Where `key` (dotted: `optimize.envelope.knee.extension_t0`) is written
+/// in `text`, for the keys of tables read whole rather than key by key:
+/// under its table's header, as a dotted key, or in an inline table
+/// (`knee = { extension_t0 = -1 }`). `None` when it is not written (then the
+/// table's span is the place). Indices (`free_curves[1]`) locate their key.
+fn key_offset(text: &str, key: &str) -> Option<usize> {
+    let doc = toml_edit::Document::parse(text).ok()?;
+    let mut item = doc.as_item();
+    let mut span = None;
+    for segment in key.split('[').next()?.split('.') {
+        let (key, inner) = match item {
+            toml_edit::Item::Table(t) => t.get_key_value(segment)?,
+            toml_edit::Item::Value(toml_edit::Value::InlineTable(t)) => t.get_key_value(segment)?,
+            _ => return None,
+        };
+        span = key.span();
+        item = inner;
+    }
+    span.map(|s| s.start)
 }
 
 /// Byte spans of the keys read, by dotted key (`controls.knee[3]`); a missing

@@ -154,6 +154,29 @@ fn the_optimize_table_loads_saves_and_is_checked() {
     let e = Settings::from_toml_str(&nested, "opt.toml").unwrap_err();
     assert_eq!(e.key(), Some("optimize.envelope.knee.extension_t0"), "{e}");
     assert_eq!(e.line, line_of(&nested, "extension_t0"), "{e}");
+    // In an inline table, and as a dotted key: at the key itself.
+    let inline = text.replace(
+        "[optimize.envelope.knee]\nextension_t0 = 450.0\n",
+        "envelope.hip = { extension_t0 = -1.0, extension_omega_max = 19.0, \
+         flexion_t0 = 200.0, flexion_omega_max = 18.0 }\n[optimize.envelope.knee]\nextension_t0 = 450.0\n",
+    );
+    let e = Settings::from_toml_str(&inline, "opt.toml").unwrap_err();
+    assert_eq!(e.key(), Some("optimize.envelope.hip.extension_t0"), "{e}");
+    assert_eq!(e.line, line_of(&inline, "envelope.hip"), "{e}");
+    assert_eq!(
+        e.column,
+        Some("envelope.hip = { ".len() + 1),
+        "at the key in the braces: {e}"
+    );
+    let dotted = text.replace(
+        "[optimize.envelope.knee]\nextension_t0 = 450.0\n",
+        "envelope.hip.extension_t0 = 1.0\nenvelope.hip.extension_omega_max = 19.0\n\
+         envelope.hip.flexion_t0 = -1.0\nenvelope.hip.flexion_omega_max = 18.0\n\
+         [optimize.envelope.knee]\nextension_t0 = 450.0\n",
+    );
+    let e = Settings::from_toml_str(&dotted, "opt.toml").unwrap_err();
+    assert_eq!(e.key(), Some("optimize.envelope.hip.flexion_t0"), "{e}");
+    assert_eq!(e.line, line_of(&dotted, "envelope.hip.flexion_t0"), "{e}");
     let coarse = text.replace("[optimize]", "[optimize]\nfd_step = 0.5");
     let e = Settings::from_toml_str(&coarse, "opt.toml").unwrap_err();
     assert_eq!(e.key(), Some("optimize.fd_step"), "{e}");
