@@ -23,8 +23,7 @@ pub struct Requirements<'a> {
     /// The named points the program reads: these first, in this order
     /// (more may follow).
     pub points: &'a [&'a str],
-    /// Every `output` (com, com_velocity, com_jacobian, com_jdot_u,
-    /// points, body_states).
+    /// Every `output` ([`model_dsl::Outputs::NAMES`]).
     pub all_outputs: bool,
     /// Where to read about changing the structure (a file of the program).
     pub see: &'a str,
@@ -107,16 +106,9 @@ pub fn check(model: &Model, req: &Requirements) -> Result<(), String> {
         ));
     }
 
-    let o = &model.outputs;
-    let outputs = [
-        ("com", o.com),
-        ("com_velocity", o.com_velocity),
-        ("com_jacobian", o.com_jacobian),
-        ("com_jdot_u", o.com_jdot_u),
-        ("points", o.points),
-        ("body_states", o.body_states),
-    ];
-    let missing: Vec<&str> = outputs
+    let missing: Vec<&str> = model
+        .outputs
+        .by_name()
         .iter()
         .filter(|(_, on)| !on)
         .map(|(name, _)| *name)

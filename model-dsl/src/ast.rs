@@ -179,6 +179,47 @@ pub struct Outputs {
     pub body_states: bool,
 }
 
+impl Outputs {
+    /// The output names, in the order the `output` item documents them.
+    pub const NAMES: [&'static str; 6] = [
+        "com",
+        "com_velocity",
+        "com_jacobian",
+        "com_jdot_u",
+        "points",
+        "body_states",
+    ];
+
+    /// Each output's name (in [`Outputs::NAMES`] order) and whether it is
+    /// asked for.
+    pub fn by_name(&self) -> [(&'static str, bool); 6] {
+        let o = *self;
+        let on = [
+            o.com,
+            o.com_velocity,
+            o.com_jacobian,
+            o.com_jdot_u,
+            o.points,
+            o.body_states,
+        ];
+        std::array::from_fn(|i| (Self::NAMES[i], on[i]))
+    }
+
+    /// The switch of the output called `name`; `None` for a name that is
+    /// not an output.
+    pub fn switch_mut(&mut self, name: &str) -> Option<&mut bool> {
+        match name {
+            "com" => Some(&mut self.com),
+            "com_velocity" => Some(&mut self.com_velocity),
+            "com_jacobian" => Some(&mut self.com_jacobian),
+            "com_jdot_u" => Some(&mut self.com_jdot_u),
+            "points" => Some(&mut self.points),
+            "body_states" => Some(&mut self.body_states),
+            _ => None,
+        }
+    }
+}
+
 /// A whole validated model. Bodies are in topological order (every body after
 /// its parent) and `joints[i]` is the joint whose child is `bodies[i]`.
 #[derive(Debug, Clone, PartialEq)]
@@ -213,5 +254,25 @@ impl Model {
     /// Index of the body called `name`, `None` for ground or unknown.
     pub fn body_index(&self, name: &str) -> Option<usize> {
         self.bodies.iter().position(|b| b.name == name)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Outputs;
+
+    /// The names, the switches and `by_name` agree: each name turns on its
+    /// own output and no other.
+    #[test]
+    fn each_output_name_switches_its_own_output() {
+        for (i, name) in Outputs::NAMES.iter().enumerate() {
+            let mut o = Outputs::default();
+            *o.switch_mut(name).expect("a name of an output") = true;
+            let on: Vec<bool> = o.by_name().iter().map(|&(_, on)| on).collect();
+            let expect: Vec<bool> = (0..Outputs::NAMES.len()).map(|j| j == i).collect();
+            assert_eq!(on, expect, "{name}");
+            assert_eq!(o.by_name()[i].0, *name);
+        }
+        assert!(Outputs::default().switch_mut("comm").is_none());
     }
 }

@@ -75,16 +75,6 @@ pub(crate) fn parse(src: &str) -> Result<Parsed, Vec<Diag>> {
 
 type PResult<T> = Result<T, Diag>;
 
-/// Output names, in the order the `output` item documents them.
-pub(crate) const OUTPUT_NAMES: [&str; 6] = [
-    "com",
-    "com_velocity",
-    "com_jacobian",
-    "com_jdot_u",
-    "points",
-    "body_states",
-];
-
 const ITEMS: &str = "parameter, gravity, body, joint, actuator, point or output";
 
 /// Units a model file might be written in that are not SI. A `[unit]` is
@@ -640,20 +630,15 @@ impl Parser {
     fn outputs(&mut self, out: &mut Outputs) -> PResult<()> {
         loop {
             let (name, span) = self.ident("an output name")?;
-            match name.as_str() {
-                "com" => out.com = true,
-                "com_velocity" => out.com_velocity = true,
-                "com_jacobian" => out.com_jacobian = true,
-                "com_jdot_u" => out.com_jdot_u = true,
-                "points" => out.points = true,
-                "body_states" => out.body_states = true,
-                _ => {
-                    let hint = crate::validate::suggestion(&name, OUTPUT_NAMES.iter().copied());
+            match out.switch_mut(&name) {
+                Some(on) => *on = true,
+                None => {
+                    let hint = crate::validate::suggestion(&name, Outputs::NAMES.iter().copied());
                     self.soft(
                         span,
                         format!(
                             "unknown output `{name}`{hint} (expected {})",
-                            one_of(&OUTPUT_NAMES)
+                            one_of(&Outputs::NAMES)
                         ),
                     );
                 }
@@ -838,6 +823,21 @@ mod tests {
         let e = p.expr().expect("parses");
         assert_eq!(p.peek_tok(), &Tok::Eof, "all of {src:?} is consumed");
         e.eval(&|n| (n == "x").then_some(3.0)).expect("evaluates")
+    }
+
+    /// Every word of `ITEM_WORDS` begins an item the parser knows (so a
+    /// missing `}` before it is named as such), and a word that is not one
+    /// is "an item" expected.
+    #[test]
+    fn every_item_word_is_an_item() {
+        let not_an_item = |word: &str| match parse(&format!("model m\n{word}")) {
+            Ok(_) => false,
+            Err(diags) => diags.iter().any(|d| d.message.contains("an item (")),
+        };
+        for word in ITEM_WORDS {
+            assert!(!not_an_item(word), "`{word}` is dispatched as an item");
+        }
+        assert!(not_an_item("bodies"));
     }
 
     #[test]
