@@ -6,13 +6,13 @@ use std::fs;
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 use clap::Args;
 use serde::Serialize;
 
 use crate::activation::{ActivatedJumper, Activation};
+use crate::atomic;
 use crate::optimize::envelope::{self, Excursion};
 use crate::settings::{self, MAX_POSE_DEG, Pose, Settings};
 use crate::simulate::{
@@ -508,7 +508,7 @@ fn write_outputs(dir: &Path, result: &SimResult, files: &mut Vec<PathBuf>) -> Re
     let csv_path = dir.join("timeseries.csv");
     let mut csv = Vec::new();
     simulate::write_csv(result, &mut csv)
-        .and_then(|()| write_atomically(&csv_path, &csv))
+        .and_then(|()| atomic::write(&csv_path, &csv))
         .map_err(|e| format!("cannot write {}: {e}", csv_path.display()))?;
     files.push(csv_path);
     crate::plots::write_all(dir, result, files)
@@ -528,61 +528,4 @@ pub fn print_out(text: &str) {
 fn fail(code: u8, message: &str) -> ExitCode {
     eprintln!("error: {message}");
     ExitCode::from(code)
-}
-
-/// Writes `bytes` to `path` atomically: a temporary file in the same
-/// directory (keeping the extension, which some encoders read), flushed to
-/// disk, then renamed over `path`. On error the temporary file is removed and
-/// `path` is left as it was.
-pub fn write_atomically(path: &Path, bytes: &[u8]) -> io::Result<()> {
-    write_via_temp(path, |tmp| {
-        let mut f = fs::File::create(tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()
-    })
-}
-
-/// Lets `write` produce the file at a temporary path next to `path` (same
-/// extension), then renames it over `path`; removes the temporary on error.
-pub fn write_via_temp(path: &Path, write: impl FnOnce(&Path) -> io::Result<()>) -> io::Result<()> {
-    let path = &settings::atomic_target(path)?;
-    let tmp = temp_path(path)?;
-    let result = write(&tmp).and_then(|()| fs::rename(&tmp, path));
-    if result.is_err() {
-        let _ = fs::remove_file(&tmp);
-    }
-    result
-}
-
-/// Checks, before a long run, that `path` can be written the way
-/// [`write_atomically`] writes it: that it is not a directory and that a
-/// temporary file can be created (and is removed again) next to it.
-pub fn check_writable(path: &Path) -> io::Result<()> {
-    let path = &settings::atomic_target(path)?;
-    let tmp = temp_path(path)?;
-    fs::File::create(&tmp)?;
-    fs::remove_file(&tmp)
-}
-
-/// A fresh temporary file name next to `path`, with its extension.
-fn temp_path(path: &Path) -> io::Result<PathBuf> {
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let name = path
-        .file_name()
-        .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "no file name"))?
-        .to_string_lossy()
-        .into_owned();
-    let ext = path
-        .extension()
-        .map(|e| format!(".{}", e.to_string_lossy()))
-        .unwrap_or_default();
-    Ok(dir.join(format!(
-        ".{name}.tmp-{}-{}{ext}",
-        std::process::id(),
-        COUNTER.fetch_add(1, Ordering::Relaxed)
-    )))
 }

@@ -6,6 +6,7 @@
 //! time ([`eom`]).
 
 pub mod activation;
+pub mod atomic;
 pub mod cli;
 pub mod eom;
 pub mod optimize;

@@ -10,7 +10,7 @@ use plotters::prelude::*;
 use plotters::style::{FontStyle, register_font};
 
 use crate::activation::ActivationSample;
-use crate::cli::{write_atomically, write_via_temp};
+use crate::atomic;
 use crate::settings::CURVES;
 use crate::simulate::{Joints, Sample, SimResult};
 
@@ -377,7 +377,7 @@ fn write_figure(
 ) -> Result<Vec<PathBuf>, String> {
     let png_path = dir.join(format!("{stem}.png"));
     let mut drawn: Result<(), String> = Ok(());
-    write_via_temp(&png_path, |tmp| {
+    atomic::write_with(&png_path, |tmp| {
         let root = BitMapBackend::new(tmp, size).into_drawing_area();
         drawn = png(&root);
         drop(root);
@@ -392,7 +392,7 @@ fn write_figure(
         let root = SVGBackend::with_string(&mut text, size).into_drawing_area();
         svg(&root).map_err(|e| format!("cannot draw {}: {e}", svg_path.display()))?;
     }
-    write_atomically(&svg_path, text.as_bytes())
+    atomic::write(&svg_path, text.as_bytes())
         .map_err(|e| format!("cannot write {}: {e}", svg_path.display()))?;
     Ok(vec![png_path, svg_path])
 }

@@ -59,6 +59,7 @@
 //! settings, every float bit for bit.
 
 use crate::activation::ActivationSettings;
+use crate::atomic;
 use crate::eom::{self, Model, ParamInfo, Params};
 use crate::optimize::OptimizeSettings;
 use crate::passive::{self, GroundContact, Ligaments};
@@ -67,10 +68,9 @@ use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, HashMap};
 use std::fmt;
 use std::fs;
-use std::io::{self, Write};
+use std::io;
 use std::ops::Range;
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::path::Path;
 use toml::Spanned;
 
 mod layout;
@@ -468,7 +468,7 @@ impl Settings {
             Ok(old) => self.to_toml_text_like(&old),
             Err(_) => self.to_toml_string(),
         };
-        write_atomically(path, text.as_bytes()).map_err(|source| {
+        atomic::write(path, text.as_bytes()).map_err(|source| {
             SettingsError::new(
                 &origin,
                 SettingsErrorKind::Io {
@@ -1029,124 +1029,10 @@ fn nodes_array(
     Ok(out)
 }
 
-/// The file an atomic save replaces for `path`: the file a symbolic link
-/// points to (renaming over the link would replace the link with a
-/// regular file and leave its target as it was), or `path` itself. Not a
-/// directory, device or pipe: renaming over one would replace it (as root,
-/// `/dev/null` with a regular file). A hard link still parts from its other
-/// names, as with every editor that saves by renaming.
-pub fn atomic_target(path: &Path) -> io::Result<PathBuf> {
-    let target = follow_links(path)?;
-    match fs::metadata(&target) {
-        Ok(meta) if !meta.is_file() => Err(io::Error::new(
-            io::ErrorKind::InvalidInput,
-            if meta.is_dir() {
-                "is a directory, not a file"
-            } else {
-                "is not a regular file (a device or pipe): not replaced"
-            },
-        )),
-        _ => Ok(target),
-    }
-}
-
-/// Most links followed before a save gives up (as the kernel's ELOOP).
-const MAX_LINKS: usize = 40;
-
-/// `path` with every symbolic link followed, one at a time (each relative
-/// to its own folder), to the file at the end of the chain, which need not
-/// exist yet (a link to a file not made): a loop is an error, not a link
-/// replaced by a regular file.
-fn follow_links(path: &Path) -> io::Result<PathBuf> {
-    let mut at = path.to_path_buf();
-    for _ in 0..MAX_LINKS {
-        match fs::symlink_metadata(&at) {
-            Ok(meta) if meta.file_type().is_symlink() => {
-                let link = fs::read_link(&at)?;
-                at = match at.parent() {
-                    Some(dir) => dir.join(link),
-                    None => link,
-                };
-            }
-            _ => return Ok(at),
-        }
-    }
-    Err(io::Error::other(format!(
-        "more than {MAX_LINKS} symbolic links in a row (a loop?): not saved"
-    )))
-}
-
-/// Distinguishes temporary files of concurrent saves within one process.
-static TEMP_COUNTER: AtomicU64 = AtomicU64::new(0);
-
-/// Writes `contents` to `path` through a temporary file in the same directory
-/// (so the rename cannot cross file systems): write, fsync, rename. The
-/// temporary file is removed on any error, and `path` keeps its old content.
-fn write_atomically(path: &Path, contents: &[u8]) -> io::Result<()> {
-    let path = &atomic_target(path)?;
-    let name = path
-        .file_name()
-        .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "the path names no file"))?;
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
-    let (tmp, mut file) = create_temp(dir, &name.to_string_lossy())?;
-    let result = (|| {
-        file.write_all(contents)?;
-        // Keep the old file's permissions (a fresh file gets the umask's).
-        if let Ok(meta) = fs::metadata(path) {
-            file.set_permissions(meta.permissions())?;
-        }
-        file.sync_all()?;
-        drop(file);
-        fs::rename(&tmp, path)
-    })();
-    match result {
-        Ok(()) => {
-            sync_dir(dir);
-            Ok(())
-        }
-        Err(e) => {
-            let _ = fs::remove_file(&tmp);
-            Err(e)
-        }
-    }
-}
-
-fn create_temp(dir: &Path, name: &str) -> io::Result<(PathBuf, fs::File)> {
-    let mut last_error = None;
-    for _ in 0..8 {
-        let n = TEMP_COUNTER.fetch_add(1, Ordering::Relaxed);
-        let tmp = dir.join(format!(".{name}.{}.{n}.tmp", std::process::id()));
-        match fs::OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .open(&tmp)
-        {
-            Ok(file) => return Ok((tmp, file)),
-            // A leftover of a crashed process with the same id: try another name.
-            Err(e) if e.kind() == io::ErrorKind::AlreadyExists => last_error = Some(e),
-            Err(e) => return Err(e),
-        }
-    }
-    Err(last_error.unwrap_or_else(|| io::Error::other("no free temporary file name")))
-}
-
-/// Makes the rename durable where the platform allows (best effort: the file
-/// itself is already on disk, and some file systems refuse to sync a directory).
-fn sync_dir(dir: &Path) {
-    #[cfg(unix)]
-    if let Ok(d) = fs::File::open(dir) {
-        let _ = d.sync_all();
-    }
-    #[cfg(not(unix))]
-    let _ = dir;
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::path::PathBuf;
 
     /// The schema of issue 4, as a user would write it.
     const SCHEMA_EXAMPLE: &str = r#"format = "jumper-settings/1"

@@ -153,7 +153,7 @@ pub fn run_optimize(args: &OptimizeArgs) -> ExitCode {
         .clone()
         .unwrap_or_else(|| default_output(&args.settings));
     // Before the budget is spent, not after it.
-    if let Err(e) = crate::cli::check_writable(&output) {
+    if let Err(e) = crate::atomic::check_writable(&output) {
         return fail(
             EXIT_USAGE,
             &format!(

@@ -1,0 +1,159 @@
+//! Files replaced atomically: every file the program writes (settings, the
+//! time series, plots) is written to a temporary file next to it, flushed
+//! to disk and renamed over the old one, so a crash or a full disk never
+//! leaves a half-written file, and on any error the old file is as it was.
+
+use std::fs;
+use std::io::{self, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// Writes `bytes` to `path` atomically (see [`write_with`]).
+pub fn write(path: &Path, bytes: &[u8]) -> io::Result<()> {
+    write_with(path, |tmp| {
+        fs::OpenOptions::new()
+            .write(true)
+            .truncate(true)
+            .open(tmp)?
+            .write_all(bytes)
+    })
+}
+
+/// Lets `write` produce the file at a temporary path next to `path` (in the
+/// same directory, so the rename cannot cross file systems; with the same
+/// extension, which some encoders read), then flushes it to disk, gives it
+/// the old file's permissions and renames it over `path`'s
+/// [`target`]. The temporary file is removed on any error, and the old file
+/// keeps its content.
+pub fn write_with(path: &Path, write: impl FnOnce(&Path) -> io::Result<()>) -> io::Result<()> {
+    let path = &target(path)?;
+    let tmp = create_temp(path)?;
+    let result = (|| {
+        write(&tmp)?;
+        // Keep the old file's permissions (a fresh file gets the umask's).
+        if let Ok(meta) = fs::metadata(path) {
+            fs::set_permissions(&tmp, meta.permissions())?;
+        }
+        fs::File::open(&tmp)?.sync_all()?;
+        fs::rename(&tmp, path)
+    })();
+    match result {
+        Ok(()) => {
+            sync_dir(&folder(path));
+            Ok(())
+        }
+        Err(e) => {
+            let _ = fs::remove_file(&tmp);
+            Err(e)
+        }
+    }
+}
+
+/// Checks, before a long run, that `path` can be written the way [`write`]
+/// writes it: that it is a file or not there yet, and that a temporary file
+/// can be created (and is removed again) next to it.
+pub fn check_writable(path: &Path) -> io::Result<()> {
+    let tmp = create_temp(&target(path)?)?;
+    fs::remove_file(&tmp)
+}
+
+/// The file an atomic save replaces for `path`: the file a symbolic link
+/// points to (renaming over the link would replace the link with a
+/// regular file and leave its target as it was), or `path` itself. Not a
+/// directory, device or pipe: renaming over one would replace it (as root,
+/// `/dev/null` with a regular file). A hard link still parts from its other
+/// names, as with every editor that saves by renaming.
+pub fn target(path: &Path) -> io::Result<PathBuf> {
+    let target = follow_links(path)?;
+    match fs::metadata(&target) {
+        Ok(meta) if !meta.is_file() => Err(io::Error::new(
+            io::ErrorKind::InvalidInput,
+            if meta.is_dir() {
+                "is a directory, not a file"
+            } else {
+                "is not a regular file (a device or pipe): not replaced"
+            },
+        )),
+        _ => Ok(target),
+    }
+}
+
+/// Most links followed before a save gives up (as the kernel's ELOOP).
+const MAX_LINKS: usize = 40;
+
+/// `path` with every symbolic link followed, one at a time (each relative
+/// to its own folder), to the file at the end of the chain, which need not
+/// exist yet (a link to a file not made): a loop is an error, not a link
+/// replaced by a regular file.
+fn follow_links(path: &Path) -> io::Result<PathBuf> {
+    let mut at = path.to_path_buf();
+    for _ in 0..MAX_LINKS {
+        match fs::symlink_metadata(&at) {
+            Ok(meta) if meta.file_type().is_symlink() => {
+                let link = fs::read_link(&at)?;
+                at = match at.parent() {
+                    Some(dir) => dir.join(link),
+                    None => link,
+                };
+            }
+            _ => return Ok(at),
+        }
+    }
+    Err(io::Error::other(format!(
+        "more than {MAX_LINKS} symbolic links in a row (a loop?): not saved"
+    )))
+}
+
+/// The folder `path` is in (`.` for a bare file name).
+fn folder(path: &Path) -> PathBuf {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
+/// Distinguishes temporary files of concurrent saves within one process.
+static TEMP_COUNTER: AtomicU64 = AtomicU64::new(0);
+
+/// Creates a fresh, empty temporary file next to `path`, named after it and
+/// ending in its extension (`.task9.toml.1234.0.tmp.toml`), and returns its
+/// path. Never an existing file: a leftover of a crashed process with the
+/// same id is left alone and another name tried.
+fn create_temp(path: &Path) -> io::Result<PathBuf> {
+    let name = path
+        .file_name()
+        .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "the path names no file"))?
+        .to_string_lossy()
+        .into_owned();
+    let ext = path
+        .extension()
+        .map(|e| format!(".{}", e.to_string_lossy()))
+        .unwrap_or_default();
+    let dir = folder(path);
+    let mut last_error = None;
+    for _ in 0..8 {
+        let n = TEMP_COUNTER.fetch_add(1, Ordering::Relaxed);
+        let tmp = dir.join(format!(".{name}.{}.{n}.tmp{ext}", std::process::id()));
+        match fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&tmp)
+        {
+            Ok(_) => return Ok(tmp),
+            Err(e) if e.kind() == io::ErrorKind::AlreadyExists => last_error = Some(e),
+            Err(e) => return Err(e),
+        }
+    }
+    Err(last_error.unwrap_or_else(|| io::Error::other("no free temporary file name")))
+}
+
+/// Makes the rename durable where the platform allows (best effort: the file
+/// itself is already on disk, and some file systems refuse to sync a directory).
+fn sync_dir(dir: &Path) {
+    #[cfg(unix)]
+    if let Ok(d) = fs::File::open(dir) {
+        let _ = d.sync_all();
+    }
+    #[cfg(not(unix))]
+    let _ = dir;
+}
