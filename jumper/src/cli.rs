@@ -13,11 +13,11 @@ use serde::Serialize;
 
 use crate::activation::{ActivatedJumper, Activation};
 use crate::atomic;
-use crate::optimize::envelope::{self, Excursion};
+use crate::optimize::envelope::{self, Excursion, NodeBeyondPeak};
 use crate::settings::{self, MAX_POSE_DEG, Pose, Settings};
 use crate::simulate::{
     self, DEFAULT_ATOL, DEFAULT_OUTPUT_STEP, DEFAULT_RTOL, Integrator, IntegratorStats, Jumper,
-    SimError, SimOptions, SimResult,
+    SimError, SimErrorKind, SimOptions, SimResult,
 };
 use crate::statics;
 use crate::summary::{JOINT_RANGES, Summary};
@@ -246,8 +246,8 @@ struct JsonReport<'a> {
     /// (empty: every torque a human could produce).
     envelope: &'a [Excursion],
     /// The checks of a realistic jump that failed, one sentence each
-    /// ([`Summary::warnings`], then the envelope excursions); empty for a
-    /// jump a body could make.
+    /// ([`Summary::warnings`], then the envelope excursions, then the nodes
+    /// beyond their joints' peaks); empty for a jump a body could make.
     warnings: Vec<String>,
     #[serde(skip_serializing_if = "Option::is_none")]
     timing: Option<Timing>,
@@ -303,7 +303,10 @@ pub fn run_simulate(args: &SimulateArgs) -> ExitCode {
         Ok(r) => (r, None),
         Err(e) => match e.partial.clone() {
             Some(p) => (*p, Some(e)),
-            None => return fail(EXIT_USAGE, &format!("{}: {e}", args.settings.display())),
+            None => {
+                let text = failure_text(&args.settings, &settings, &e);
+                return fail(EXIT_USAGE, &text);
+            }
         },
     };
     // A file that cannot be written does not cost the report: it is
@@ -315,10 +318,11 @@ pub fn run_simulate(args: &SimulateArgs) -> ExitCode {
         .and_then(|dir| write_outputs(dir, &result, &mut files).err());
     // A warning, not a clamp: the jump is simulated with the torques as given.
     let excursions = envelope::check(&settings, &result.samples);
-    let warnings = jump_warnings(&result.summary, &excursions);
+    let beyond = envelope::nodes_beyond_peak(&settings);
+    let warnings = jump_warnings(&result.summary, &excursions, &beyond);
     let error_text = error
         .as_ref()
-        .map(|e| format!("{}: {e}", args.settings.display()));
+        .map(|e| failure_text(&args.settings, &settings, e));
     // The JSON's `error` holds a failed write too (after the simulation's).
     let json_error = match (&error_text, &write_error) {
         (Some(e), Some(w)) => Some(format!("{e}; {w}")),
@@ -367,10 +371,29 @@ pub fn run_simulate(args: &SimulateArgs) -> ExitCode {
 
 /// What the report warns about: the summary's failed checks, then each
 /// joint's excursion outside its torque-velocity envelope.
-fn jump_warnings(summary: &Summary, excursions: &[Excursion]) -> Vec<String> {
+fn jump_warnings(
+    summary: &Summary,
+    excursions: &[Excursion],
+    beyond: &[NodeBeyondPeak],
+) -> Vec<String> {
     let mut w = summary.warnings();
     w.extend(excursions.iter().map(Excursion::describe));
+    w.extend(beyond.iter().map(NodeBeyondPeak::describe));
     w
+}
+
+/// A failed simulation's message, with the node that likely caused it when
+/// one asks more than its joint can give at any speed (a huge torque fails
+/// as a step size or a state, far from the node).
+fn failure_text(path: &Path, settings: &Settings, e: &SimError) -> String {
+    let failed = matches!(
+        e.kind,
+        SimErrorKind::Integration(_) | SimErrorKind::NonFiniteTorque(_)
+    );
+    match envelope::likely_cause(settings).filter(|_| failed) {
+        Some(cause) => format!("{}: {e}; {cause}", path.display()),
+        None => format!("{}: {e}", path.display()),
+    }
 }
 
 /// The report's last word on the motion.

@@ -237,6 +237,12 @@ impl Controls {
         }
     }
 
+    /// The time of node `i` (0-based), s: the nodes are equally spaced
+    /// over `[0, duration]`.
+    pub fn node_time(&self, i: usize) -> f64 {
+        self.duration * i as f64 / (NODES - 1) as f64
+    }
+
     /// The node arrays in joint order (toe, ankle, knee, hip).
     pub fn curves(&self) -> [&[f64; NODES]; 4] {
         [&self.toe, &self.ankle, &self.knee, &self.hip]

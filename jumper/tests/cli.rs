@@ -286,6 +286,16 @@ fn a_partial_run_says_so_at_the_top_of_its_report() {
     let partial = text.find("PARTIAL RUN").expect("marked partial");
     let height = text.find("max jump height").expect("a report");
     assert!(partial < height, "{text}");
+    // The error names the node, not only the symptom.
+    let error = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        error.contains("likely cause: hip node 1 of 10 (t = 0.000 s) is -1.000e300 N m"),
+        "{error}"
+    );
+    assert!(
+        text.contains("warning              hip node 1 of 10"),
+        "{text}"
+    );
 }
 
 /// A run in which no simulation succeeds stops as failed, not converged,

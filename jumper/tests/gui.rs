@@ -344,6 +344,11 @@ fn an_integration_failure_shows_a_message() {
         h.query_by_label_contains("Simulation failed").is_some(),
         "no failure message shown for {err}"
     );
+    // It names the node typed, not only how the integration failed.
+    assert!(
+        err.contains("likely cause: knee node 5 of 10"),
+        "the node named in {err}"
+    );
     // And undo brings the jumper back.
     click(&mut h, "Undo");
     assert!(h.state().sim_error.is_none());

@@ -32,6 +32,11 @@ pub use crate::summary::Summary;
 pub fn warnings(run: &Run) -> Vec<String> {
     let mut w = run.summary.warnings();
     w.extend(run.excursions.iter().map(|e| e.brief()));
+    w.extend(
+        envelope::nodes_beyond_peak(&run.settings)
+            .iter()
+            .map(|n| n.describe()),
+    );
     w
 }
 
@@ -143,7 +148,13 @@ pub fn simulate(settings: &Settings) -> Result<Run, String> {
         max_steps: MAX_STEPS,
         ..SimOptions::default()
     };
-    let result = simulate_jumper(&jumper, &options).map_err(|e| e.to_string())?;
+    let result = simulate_jumper(&jumper, &options).map_err(|e| {
+        // A huge torque fails as a step size or a state: name the node.
+        match envelope::likely_cause(settings) {
+            Some(cause) => format!("{e}; {cause}"),
+            None => e.to_string(),
+        }
+    })?;
     let elapsed = start.elapsed();
     Ok(build_run(settings.clone(), result, elapsed))
 }

@@ -84,7 +84,7 @@ impl EditorState {
 
 /// Time of node `i` (s): equally spaced over the duration.
 pub fn node_time(controls: &Controls, i: usize) -> f64 {
-    controls.duration * i as f64 / (NODES - 1) as f64
+    controls.node_time(i)
 }
 
 /// Points along the spline through `nodes` (empty if no spline can be made).

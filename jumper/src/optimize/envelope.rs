@@ -26,7 +26,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::InvalidOptimizeSetting;
-use crate::settings::{CURVES, Settings};
+use crate::settings::{CURVES, NODES, Settings};
 use crate::simulate::Sample;
 use crate::summary::Num;
 
@@ -355,6 +355,106 @@ impl Envelopes {
     }
 }
 
+/// A control node beyond the most its joint can give at any speed
+/// ([`Envelopes::peak`]): no motion lets a joint make it, and a node many
+/// times beyond is usually a typo (a digit too many) that makes the
+/// integration fail far from the node itself.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct NodeBeyondPeak {
+    /// The joint (`toe`, `ankle`, `knee`, `hip`).
+    pub joint: &'static str,
+    /// The node, 0-based (the editor shows it as `node + 1`).
+    pub node: usize,
+    /// The node's time, s.
+    pub time: f64,
+    /// The node's torque, N m (positive in extension).
+    pub torque: f64,
+    /// The most the joint can give in that direction at any speed, N m.
+    pub peak: f64,
+    /// How many other nodes of the curve are beyond it too.
+    pub others: usize,
+}
+
+impl NodeBeyondPeak {
+    /// One line for reports and error messages.
+    pub fn describe(&self) -> String {
+        let others = match self.others {
+            0 => String::new(),
+            1 => " (and 1 more node of it)".to_string(),
+            n => format!(" (and {n} more nodes of it)"),
+        };
+        format!(
+            "{} node {} of {} (t = {:.3} s) is {} N m: at no speed can the {} give more than {} N m in {}{others}",
+            self.joint,
+            self.node + 1,
+            NODES,
+            self.time,
+            Num(self.torque, 1),
+            self.joint,
+            Num(self.peak, 1),
+            if self.torque > 0.0 {
+                "extension"
+            } else {
+                "flexion"
+            },
+        )
+    }
+}
+
+/// Each curve's node furthest beyond its joint's peak torque (by the
+/// ratio), more than the settings' torque tolerance beyond, in joint order;
+/// none when the curves are excitations (activation dynamics).
+pub fn nodes_beyond_peak(settings: &Settings) -> Vec<NodeBeyondPeak> {
+    if settings.activation.is_some() {
+        return Vec::new();
+    }
+    let (envelopes, tolerance) = of_settings(settings);
+    let controls = &settings.controls;
+    let mut out = Vec::new();
+    for (j, nodes) in controls.curves().into_iter().enumerate() {
+        let (extension, flexion) = envelopes.peak(j);
+        let beyond: Vec<(usize, f64, f64)> = nodes
+            .iter()
+            .enumerate()
+            .filter_map(|(i, &torque)| {
+                let peak = if torque > 0.0 { extension } else { flexion };
+                (torque.abs() > peak + tolerance).then_some((i, torque, peak))
+            })
+            .collect();
+        let worst = beyond
+            .iter()
+            .max_by(|a, b| (a.1.abs() / a.2).total_cmp(&(b.1.abs() / b.2)));
+        if let Some(&(node, torque, peak)) = worst {
+            out.push(NodeBeyondPeak {
+                joint: CURVES[j],
+                node,
+                time: controls.node_time(node),
+                torque,
+                peak,
+                others: beyond.len() - 1,
+            });
+        }
+    }
+    out
+}
+
+/// How many times its joint's peak a node must ask to be named as the
+/// likely cause of a failed simulation: a torque a little beyond the peak
+/// is a strong jump, one ten times beyond is a typo.
+const LIKELY_CAUSE_RATIO: f64 = 10.0;
+
+/// For the message of a failed simulation: the node furthest beyond its
+/// joint's peak (by the ratio), if it asks [`LIKELY_CAUSE_RATIO`] times
+/// the peak or more.
+pub fn likely_cause(settings: &Settings) -> Option<String> {
+    let ratio = |n: &NodeBeyondPeak| n.torque.abs() / n.peak;
+    nodes_beyond_peak(settings)
+        .into_iter()
+        .max_by(|a, b| ratio(a).total_cmp(&ratio(b)))
+        .filter(|n| ratio(n) >= LIKELY_CAUSE_RATIO)
+        .map(|n| format!("likely cause: {}", n.describe()))
+}
+
 /// The envelopes and the torque tolerance (N m) that `settings` asks for
 /// in its `[optimize]` table, or the defaults: what Simulation mode checks
 /// a jump against, so it warns exactly where `jumper optimize` would
@@ -373,5 +473,46 @@ pub fn check(settings: &Settings, samples: &[Sample]) -> Vec<Excursion> {
 impl Default for Envelopes {
     fn default() -> Self {
         Self::DEFAULT
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Nodes just inside and just outside the knee's extension peak (with
+    /// the torque tolerance), a flexion node far beyond the hip's, and the
+    /// likely cause only for the one ten times beyond.
+    #[test]
+    fn nodes_beyond_the_peak_are_named_worst_first() {
+        let mut s = Settings::default();
+        let (envelopes, tolerance) = of_settings(&s);
+        let (knee_extension, _) = envelopes.peak(2);
+        let (_, hip_flexion) = envelopes.peak(3);
+        s.controls.knee[2] = knee_extension + 0.9 * tolerance;
+        assert!(nodes_beyond_peak(&s).is_empty(), "inside the tolerance");
+        s.controls.knee[2] = knee_extension + 2.0 * tolerance;
+        s.controls.knee[7] = 1.5 * knee_extension;
+        let beyond = nodes_beyond_peak(&s);
+        assert_eq!(beyond.len(), 1);
+        assert_eq!(
+            (beyond[0].joint, beyond[0].node, beyond[0].others),
+            ("knee", 7, 1)
+        );
+        assert_eq!(beyond[0].time, 0.5 * 7.0 / 9.0);
+        assert_eq!(beyond[0].peak, knee_extension);
+        assert!(likely_cause(&s).is_none(), "1.5 times the peak is no typo");
+        s.controls.hip[4] = -20.0 * hip_flexion;
+        let beyond = nodes_beyond_peak(&s);
+        assert_eq!(beyond[1].joint, "hip");
+        assert!(beyond[1].describe().contains("in flexion"));
+        let cause = likely_cause(&s).expect("twenty times the peak");
+        assert!(
+            cause.starts_with("likely cause: hip node 5 of 10"),
+            "{cause}"
+        );
+        // Excitations are no torques.
+        s.activation = Some(Default::default());
+        assert!(nodes_beyond_peak(&s).is_empty());
     }
 }
