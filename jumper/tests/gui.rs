@@ -177,9 +177,21 @@ fn a_locked_curve_does_not_move() {
 fn curves_locked_in_the_editor_stay_as_they_are_in_the_optimizer() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("task9.toml");
-    let mut h = harness(JumperApp::new());
-    // With the ligaments: without passive torques task 9 has no feasible
-    // jump, and the best a run finds may be its input.
+    // A small task 9 the optimizer moves in a few dozen evaluations (the
+    // lab's needs about 1000 to change its best: over a minute of CI's
+    // debug build): 0.2 s, take-off not required, no friction, the SQP
+    // from the editor's torques; with the ligaments (without passive
+    // torques task 9 has no feasible jump).
+    let mut app = JumperApp::new();
+    app.settings.controls.duration = 0.2;
+    app.settings.optimize = Some(jumper::optimize::OptimizeSettings {
+        final_force_tolerance: 1e7,
+        friction: false,
+        guess: false,
+        max_evaluations: 60,
+        ..Default::default()
+    });
+    let mut h = harness(app);
     click(&mut h, "Ligament");
     click(&mut h, "Initialize");
     let base = h.state().settings.clone();
@@ -223,12 +235,11 @@ fn curves_locked_in_the_editor_stay_as_they_are_in_the_optimizer() {
         h.query_by_label_contains("nodes of knee, hip (toe, ankle locked)")
             .is_some()
     );
-    // A short run: that the optimizer leaves locked curves alone is
-    // `tests/optimize.rs`'s; here, that the editor's locks reach it. (A run
-    // that changes the free curves needs about 1000 evaluations, 14 s of
-    // a release build but over a minute of CI's debug build.)
-    optimize_to_the_end(&mut h, 2.0);
+    // The run ends on its 60 evaluations (the budget in seconds only
+    // bounds it): the free curves moved, the locked ones did not.
+    optimize_to_the_end(&mut h, 600.0);
     let best = h.state().optimization.best.clone().expect("a best jump");
+    assert_ne!(best.controls.knee, base.controls.knee, "the run moved the knee");
     assert_eq!(best.controls.toe, base.controls.toe);
     assert_eq!(best.controls.ankle, base.controls.ankle);
     assert_eq!(
