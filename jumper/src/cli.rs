@@ -249,6 +249,8 @@ struct JsonReport<'a> {
     /// ([`Summary::warnings`], then the envelope excursions, then the nodes
     /// beyond their joints' peaks); empty for a jump a body could make.
     warnings: Vec<String>,
+    /// `jump`, `no_take_off` or `not_possible`: the report's verdict line.
+    verdict: Verdict,
     #[serde(skip_serializing_if = "Option::is_none")]
     timing: Option<Timing>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -337,6 +339,7 @@ pub fn run_simulate(args: &SimulateArgs) -> ExitCode {
             integrator: &result.stats,
             envelope: &excursions,
             warnings,
+            verdict: Verdict::of(&result.summary, &excursions),
             timing,
             error: json_error,
             files: files.iter().map(|p| p.display().to_string()).collect(),
@@ -396,21 +399,46 @@ fn failure_text(path: &Path, settings: &Settings, e: &SimError) -> String {
     }
 }
 
-/// The report's last word on the motion.
-fn verdict(summary: &Summary, excursions: &[Excursion]) -> &'static str {
-    match (
-        summary.is_possible() && excursions.is_empty(),
-        summary.clean_takeoff(),
-    ) {
-        (true, true) => {
-            "verdict              a jump a body could make: the ground never pulls, joints in \
-             range, torques inside their envelopes, clean take-off\n"
+/// The report's last word on the motion (`verdict` in the JSON).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+enum Verdict {
+    /// The ground never pulls, joints in range, torques inside their
+    /// envelopes, clean take-off.
+    Jump,
+    /// A motion a body could make, but the final forces are not near zero.
+    NoTakeOff,
+    /// A check of a real motion fails (see the warnings).
+    NotPossible,
+}
+
+impl Verdict {
+    fn of(summary: &Summary, excursions: &[Excursion]) -> Self {
+        match (
+            summary.is_possible() && excursions.is_empty(),
+            summary.clean_takeoff(),
+        ) {
+            (true, true) => Verdict::Jump,
+            (true, false) => Verdict::NoTakeOff,
+            (false, _) => Verdict::NotPossible,
         }
-        (true, false) => {
-            "verdict              a motion a body could make, but no take-off at the end \
-             (the final forces are not near zero)\n"
+    }
+
+    /// The report's line.
+    fn line(self) -> &'static str {
+        match self {
+            Verdict::Jump => {
+                "verdict              a jump a body could make: the ground never pulls, joints in \
+                 range, torques inside their envelopes, clean take-off\n"
+            }
+            Verdict::NoTakeOff => {
+                "verdict              a motion a body could make, but no take-off at the end \
+                 (the final forces are not near zero)\n"
+            }
+            Verdict::NotPossible => {
+                "verdict              not a motion a body could make (see the warnings)\n"
+            }
         }
-        (false, _) => "verdict              not a motion a body could make (see the warnings)\n",
     }
 }
 
@@ -445,17 +473,17 @@ fn text_report(
         text.push_str(&format!("{line}\n"));
     }
     if let Some(e) = failure {
+        // The reason here too: the error line goes to stderr, which a
+        // report redirected to a file leaves behind.
         text.push_str(&format!(
-            "PARTIAL RUN          the integration stopped at t = {:.4} s (why: at the end); \
-             the numbers below are of the motion up to there\n",
-            e.t
+            "PARTIAL RUN          {e}; the numbers below are of the motion up to there\n"
         ));
     }
     text.push_str(&result.summary.to_text());
     for w in warnings {
         text.push_str(&format!("warning              {w}\n"));
     }
-    text.push_str(verdict(&result.summary, excursions));
+    text.push_str(Verdict::of(&result.summary, excursions).line());
     text.push_str(&format!(
         "integrator           {} (rtol {:e}, atol {:e}): {} steps ({} rejected), {} f evals, {} Jacobians, {} LU\n",
         s.integrator,

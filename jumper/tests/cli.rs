@@ -51,6 +51,8 @@ fn init_writes_a_file_that_round_trips_and_stays_still() {
     let f = v["final_normal_force"].as_f64().unwrap();
     assert!((f - weight).abs() < 1e-6 * weight, "{f}");
     assert!(v["takeoff_time"].is_null());
+    // Standing still is a motion a body can make, but no jump.
+    assert_eq!(v["verdict"], "no_take_off", "{v}");
 }
 
 #[test]
@@ -64,6 +66,8 @@ fn simulate_json_has_the_summary_keys_and_integrator_statistics() {
         &example("task1-no-passive"),
     ]);
     let v = json(&out);
+    // Task 1's ankle leaves its envelope (the README's example).
+    assert_eq!(v["verdict"], "not_possible", "{v}");
     for key in [
         "max_jump_height",
         "final_normal_force",

@@ -239,7 +239,10 @@ fn curves_locked_in_the_editor_stay_as_they_are_in_the_optimizer() {
     // bounds it): the free curves moved, the locked ones did not.
     optimize_to_the_end(&mut h, 600.0);
     let best = h.state().optimization.best.clone().expect("a best jump");
-    assert_ne!(best.controls.knee, base.controls.knee, "the run moved the knee");
+    assert_ne!(
+        best.controls.knee, base.controls.knee,
+        "the run moved the knee"
+    );
     assert_eq!(best.controls.toe, base.controls.toe);
     assert_eq!(best.controls.ankle, base.controls.ankle);
     assert_eq!(
