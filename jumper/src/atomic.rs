@@ -57,6 +57,13 @@ pub fn check_writable(path: &Path) -> io::Result<()> {
     fs::remove_file(&tmp)
 }
 
+/// Makes the folder `path` is to be written in, and the folders above it,
+/// if missing: `jumper optimize -o runs/best.toml` makes `runs` as
+/// `jumper simulate --out runs` does.
+pub fn create_folder_of(path: &Path) -> io::Result<()> {
+    fs::create_dir_all(folder(&target(path)?))
+}
+
 /// The file an atomic save replaces for `path`: the file a symbolic link
 /// points to (renaming over the link would replace the link with a
 /// regular file and leave its target as it was), or `path` itself. Not a

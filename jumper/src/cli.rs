@@ -189,7 +189,10 @@ pub fn run_init(args: &InitArgs) -> ExitCode {
         eprintln!("warning: {w}");
     }
     match &args.output {
-        Some(path) => match settings.save(path) {
+        Some(path) => match atomic::create_folder_of(path)
+            .map_err(|e| format!("{}: cannot make its folder: {e}", path.display()))
+            .and_then(|()| settings.save(path).map_err(|e| e.to_string()))
+        {
             Ok(()) => {
                 let [t, a, k, h] = [
                     settings.controls.toe[0],
@@ -203,7 +206,7 @@ pub fn run_init(args: &InitArgs) -> ExitCode {
                 );
                 ExitCode::SUCCESS
             }
-            Err(e) => fail(EXIT_USAGE, &e.to_string()),
+            Err(e) => fail(EXIT_USAGE, &e),
         },
         None => {
             print_out(&settings.to_toml_string());

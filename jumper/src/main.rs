@@ -27,17 +27,20 @@ struct Cli {
 enum Command {
     /// Print the equations of motion M(q) q'' + c(q, q') + g(q) = -T at a state.
     Eom {
-        /// Joint angles q1..q4 (toe, ankle, knee, hip) in radians, comma-separated.
-        #[arg(long, value_delimiter = ',', num_args = 1, allow_hyphen_values = true)]
-        q: Vec<f64>,
+        /// Joint angles q1..q4 (toe, ankle, knee, hip) in radians,
+        /// comma-separated (default: the pose of --settings, else the lab's
+        /// squat: toe 0, ankle 30, knee 80, hip 90 degrees).
+        #[arg(long, value_delimiter = ',', num_args = 1, allow_hyphen_values = true, value_parser = number)]
+        q: Option<Vec<f64>>,
         /// Joint speeds u1..u4 in rad/s, comma-separated (default all zero).
-        #[arg(long, value_delimiter = ',', num_args = 1, allow_hyphen_values = true)]
+        #[arg(long, value_delimiter = ',', num_args = 1, allow_hyphen_values = true, value_parser = number)]
         u: Option<Vec<f64>>,
         /// Print JSON instead of text.
         #[arg(long)]
         json: bool,
         /// Take the model parameters from this settings file's `[model]`
-        /// table (default: the model file's).
+        /// table (default: the model file's), and the pose when --q is not
+        /// given.
         #[arg(long, short = 's', value_name = "FILE")]
         settings: Option<std::path::PathBuf>,
     },
@@ -70,6 +73,14 @@ enum Command {
     Optimize(jumper::cli::OptimizeArgs),
 }
 
+/// One number of a comma-separated list, spaces around it allowed
+/// (`--q "0, 0.5, 1, 1"`).
+fn number(s: &str) -> Result<f64, String> {
+    s.trim()
+        .parse::<f64>()
+        .map_err(|_| format!("{s:?} is not a number"))
+}
+
 /// A smoke test's seconds: finite, 0 to an hour.
 fn parse_smoke_seconds(s: &str) -> Result<f64, String> {
     match s.parse::<f64>() {
@@ -86,7 +97,7 @@ fn main() -> ExitCode {
             u,
             json,
             settings,
-        }) => run_eom(&q, u.as_deref(), json, settings.as_deref()),
+        }) => run_eom(q.as_deref(), u.as_deref(), json, settings.as_deref()),
         Some(Command::Simulate(args)) => jumper::cli::run_simulate(&args),
         Some(Command::Init(args)) => jumper::cli::run_init(&args),
         Some(Command::Optimize(args)) => jumper::cli::run_optimize(&args),
@@ -142,15 +153,18 @@ fn state_vector(values: &[f64], flag: &str) -> Result<SVector<f64, NQ>, String> 
     Ok(SVector::from_column_slice(values))
 }
 
-fn run_eom(q: &[f64], u: Option<&[f64]>, json: bool, settings: Option<&Path>) -> ExitCode {
-    let model = match settings.map(jumper::settings::Settings::load) {
-        None => eom::Model::default(),
-        Some(Ok(s)) => s.model(),
+fn run_eom(q: Option<&[f64]>, u: Option<&[f64]>, json: bool, settings: Option<&Path>) -> ExitCode {
+    let settings = match settings.map(jumper::settings::Settings::load) {
+        None => jumper::settings::Settings::default(),
+        Some(Ok(s)) => s,
         Some(Err(e)) => {
             eprintln!("error: {e}");
             return ExitCode::from(2);
         }
     };
+    let model = settings.model();
+    let pose = settings.pose.q0();
+    let q = q.unwrap_or(&pose);
     let zero = [0.0; NQ];
     let parsed = state_vector(q, "q").and_then(|q| Ok((q, state_vector(u.unwrap_or(&zero), "u")?)));
     let (q, u) = match parsed {

@@ -101,6 +101,49 @@ fn bad_vectors_are_clear_errors() {
     assert!(err.contains("--u: value 2 is not a finite number"), "{err}");
 }
 
+/// Without `--q` the pose is the file's (or the lab's squat), and `-g` is
+/// then the static torque set `jumper init` writes (an independent path:
+/// the static solve); spaces after the commas are allowed.
+#[test]
+fn without_q_the_pose_is_the_files_and_holds_its_static_torques() {
+    let dir = common::scratch("eom-pose");
+    let deep = dir.join("deep.toml");
+    run_ok([
+        "init",
+        "--ankle",
+        "25",
+        "--knee",
+        "100",
+        "--hip",
+        "70",
+        "-o",
+        deep.to_str().unwrap(),
+    ]);
+    let file = jumper::settings::Settings::load(&deep).unwrap();
+    let v = json(&run_ok([
+        "eom",
+        "--json",
+        "--settings",
+        deep.to_str().unwrap(),
+    ]));
+    assert_eq!(numbers(&v["q"]), file.pose.q0());
+    let gravity = numbers(&v["gravity"]);
+    for (j, curve) in file.controls.curves().iter().enumerate() {
+        assert!(
+            (-gravity[j] - curve[0]).abs() < 1e-9 * curve[0].abs().max(1.0),
+            "joint {j}: -g {} against the static torque {}",
+            -gravity[j],
+            curve[0]
+        );
+    }
+    let squat = json(&run_ok(["eom", "--json"]));
+    let pose = jumper::settings::Pose::default().q0();
+    assert_eq!(numbers(&squat["q"]), pose);
+    let spaced = format!("{}, {}, {}, {}", pose[0], pose[1], pose[2], pose[3]);
+    let again = json(&run_ok(["eom", "--json", "--q", &spaced]));
+    assert_eq!(again["gravity"], squat["gravity"]);
+}
+
 /// `--settings` takes the model from the file's `[model]` table: with
 /// gravity halved, the gravity terms halve (they are linear in g) and the
 /// mass matrix stays; a file without the table gives the default model's

@@ -49,11 +49,12 @@ pub struct OptimizeArgs {
     pub json: bool,
     /// Wall-time budget in seconds (default: the file's
     /// optimize.budget_seconds, 30).
-    #[arg(long, value_name = "SECONDS")]
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
     pub budget: Option<f64>,
     /// Evaluation budget, at least 1 (reproducible runs); default the
     /// file's optimize.max_evaluations, where 0 means none. A run may
-    /// overshoot by one batch of derivative evaluations (about 20-40).
+    /// overshoot by one batch of derivative evaluations (about one per
+    /// free node, and a start's first batch: up to about 60).
     #[arg(long, value_name = "N", value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
     pub evaluations: Option<usize>,
     /// Seed of the random streams (default the file's optimize.seed, 1).
@@ -153,7 +154,9 @@ pub fn run_optimize(args: &OptimizeArgs) -> ExitCode {
         .clone()
         .unwrap_or_else(|| default_output(&args.settings));
     // Before the budget is spent, not after it.
-    if let Err(e) = crate::atomic::check_writable(&output) {
+    let writable = crate::atomic::create_folder_of(&output)
+        .and_then(|()| crate::atomic::check_writable(&output));
+    if let Err(e) = writable {
         return fail(
             EXIT_USAGE,
             &format!(
@@ -265,7 +268,9 @@ pub fn run_optimize(args: &OptimizeArgs) -> ExitCode {
         fail(
             EXIT_INFEASIBLE,
             &format!(
-                "the best candidate violates a constraint (total violation {:.4}); written anyway to {}",
+                "the best candidate violates a constraint (the violations above; their \
+                 measure {:.4}, each excess over its tolerance with 10 N, 10 N m and 1 degree \
+                 counting 1); written anyway to {}",
                 best.violation,
                 output.display()
             ),
