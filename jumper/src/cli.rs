@@ -86,19 +86,31 @@ fn parse_param(s: &str) -> Result<(String, f64), String> {
 /// `jumper init`.
 #[derive(Debug, Args)]
 pub struct InitArgs {
-    /// Initial ankle angle, degrees (positive in dorsiflexion).
-    #[arg(long, default_value_t = Pose::default().ankle, allow_hyphen_values = true)]
-    pub ankle: f64,
-    /// Initial knee angle, degrees (positive in flexion).
-    #[arg(long, default_value_t = Pose::default().knee, allow_hyphen_values = true)]
-    pub knee: f64,
-    /// Initial hip angle, degrees (positive in flexion).
-    #[arg(long, default_value_t = Pose::default().hip, allow_hyphen_values = true)]
-    pub hip: f64,
-    /// Switch the passive ground-contact torque on.
+    /// Start from this settings file instead of the lab's defaults: its
+    /// pose, passive torques, duration, `[model]`, `[activation]` and
+    /// `[optimize]` tables are kept (the flags given change them) and only
+    /// the nodes are set to the static torques. With `-o` the same file it
+    /// is re-initialized in place, its comments kept.
+    #[arg(long, short = 's', value_name = "FILE")]
+    pub settings: Option<PathBuf>,
+    /// Initial ankle angle, degrees (positive in dorsiflexion; default 30,
+    /// or the file's).
+    #[arg(long, allow_hyphen_values = true)]
+    pub ankle: Option<f64>,
+    /// Initial knee angle, degrees (positive in flexion; default 80, or the
+    /// file's).
+    #[arg(long, allow_hyphen_values = true)]
+    pub knee: Option<f64>,
+    /// Initial hip angle, degrees (positive in flexion; default 90, or the
+    /// file's).
+    #[arg(long, allow_hyphen_values = true)]
+    pub hip: Option<f64>,
+    /// Switch the passive ground-contact torque on (a file's switch stays
+    /// as it is without the flag).
     #[arg(long)]
     pub ground: bool,
-    /// Switch the passive ligament torques on.
+    /// Switch the passive ligament torques on (a file's switch stays as it
+    /// is without the flag).
     #[arg(long)]
     pub ligament: bool,
     /// Override a model parameter (repeatable), written to the file's
@@ -148,10 +160,17 @@ fn saturated_static_torques(settings: &Settings) -> Vec<String> {
 
 /// Runs `jumper init`.
 pub fn run_init(args: &InitArgs) -> ExitCode {
+    let start = match &args.settings {
+        Some(path) => match Settings::load(path) {
+            Ok(s) => s,
+            Err(e) => return fail(EXIT_USAGE, &e.to_string()),
+        },
+        None => Settings::default(),
+    };
     let pose = Pose {
-        ankle: args.ankle,
-        knee: args.knee,
-        hip: args.hip,
+        ankle: args.ankle.unwrap_or(start.pose.ankle),
+        knee: args.knee.unwrap_or(start.pose.knee),
+        hip: args.hip.unwrap_or(start.pose.hip),
     };
     for (flag, deg) in pose.angles() {
         if !deg.is_finite() || deg.abs() > MAX_POSE_DEG {
@@ -166,16 +185,21 @@ pub fn run_init(args: &InitArgs) -> ExitCode {
     for w in pose_warnings(&pose) {
         eprintln!("warning: {w}");
     }
+    let mut model = start.model.clone();
+    model.extend(args.params.iter().cloned());
     let mut settings = Settings {
         pose,
         passive: settings::Passive {
-            ground: args.ground,
-            ligament: args.ligament,
-            ..settings::Passive::default()
+            ground: args.ground || start.passive.ground,
+            ligament: args.ligament || start.passive.ligament,
+            ..start.passive.clone()
         },
-        model: args.params.iter().cloned().collect(),
-        activation: args.activation.then(Default::default),
-        ..Settings::default()
+        model,
+        activation: match (&start.activation, args.activation) {
+            (Some(a), _) => Some(a.clone()),
+            (None, on) => on.then(Default::default),
+        },
+        ..start
     };
     if let Err(e) = settings.validate() {
         // Name the flag: the settings' key is `model.NAME`.

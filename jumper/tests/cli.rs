@@ -55,6 +55,44 @@ fn init_writes_a_file_that_round_trips_and_stays_still() {
     assert_eq!(v["verdict"], "no_take_off", "{v}");
 }
 
+/// `init --settings FILE -o FILE` re-initializes a file in place after a
+/// model edit: its tables and comments stay, its nodes hold the new body
+/// still (the final normal force is the new weight).
+#[test]
+fn init_from_a_file_reinitializes_it_in_place() {
+    let dir = scratch("init-in-place");
+    let path = dir.join("mine.toml");
+    let text = std::fs::read_to_string(example("task9-knee-hip-only"))
+        .unwrap()
+        .replace(
+            "[controls]",
+            "# my heavier trunk\n[model]\nm_trunk = 65.0\n\n[controls]",
+        );
+    std::fs::write(&path, &text).unwrap();
+    let before = Settings::load(&path).unwrap();
+    let p = path.to_str().unwrap();
+    run_ok(["init", "--settings", p, "--knee", "85", "-o", p]);
+    let after = Settings::load(&path).unwrap();
+    assert_eq!(after.pose.knee, 85.0);
+    assert_eq!(after.pose.ankle, before.pose.ankle);
+    assert_eq!(after.passive, before.passive);
+    assert_eq!(after.model, before.model);
+    assert_eq!(after.optimize, before.optimize);
+    assert_ne!(after.controls, before.controls);
+    let saved = std::fs::read_to_string(&path).unwrap();
+    assert!(saved.contains("# my heavier trunk"), "{saved}");
+    assert!(
+        saved.contains("# Task 9 locks the toe and ankle curves"),
+        "{saved}"
+    );
+    let v = json(&run_ok(["simulate", "--json", "--settings", p]));
+    let model = after.model();
+    let weight = model.total_mass() * model.params().g;
+    let f = v["final_normal_force"].as_f64().unwrap();
+    assert!((f - weight).abs() < 1e-6 * weight, "{f} against {weight}");
+    assert!(model.total_mass() > Model::default().total_mass());
+}
+
 #[test]
 fn simulate_json_has_the_summary_keys_and_integrator_statistics() {
     let out = run_ok([
