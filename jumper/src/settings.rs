@@ -866,7 +866,13 @@ fn toml_error(error: toml::de::Error, text: &str, origin: &str) -> SettingsError
     } else if let Some(key) = path {
         SettingsErrorKind::InvalidValue { key, message }
     } else {
-        SettingsErrorKind::Toml { message }
+        let hint = error.span().and_then(|span| syntax_hint(text, span.start));
+        SettingsErrorKind::Toml {
+            message: match hint {
+                Some(hint) => format!("{message} ({hint})"),
+                None => message,
+            },
+        }
     };
     let mut e = SettingsError::new(origin, kind);
     if let Some(span) = error.span() {
@@ -875,6 +881,32 @@ fn toml_error(error: toml::de::Error, text: &str, origin: &str) -> SettingsError
         e.column = Some(column);
     }
     e
+}
+
+/// What a hand-edited file most likely got wrong where the TOML parser
+/// stopped at byte `offset`, for the two slips its own words hide: a
+/// decimal comma (`hip = 90,0`: "unexpected key or value") and numbers
+/// without the comma between them (`[135.5 135.5, ...]`: "string values
+/// must be quoted").
+fn syntax_hint(text: &str, offset: usize) -> Option<&'static str> {
+    let before = text.get(..offset)?;
+    let rest = text.get(offset..)?;
+    let digit_before = before
+        .chars()
+        .next_back()
+        .is_some_and(|c| c.is_ascii_digit());
+    let digit_after = rest
+        .strip_prefix(',')
+        .is_some_and(|r| r.starts_with(|c: char| c.is_ascii_digit()));
+    if digit_before && digit_after {
+        return Some("numbers take a decimal point, not a comma: 90.0, not 90,0");
+    }
+    let value = rest.split([',', ']', '\n', '#']).next()?;
+    let words: Vec<&str> = value.split_whitespace().collect();
+    if words.len() > 1 && words.iter().all(|w| w.parse::<f64>().is_ok()) {
+        return Some("a comma is missing between two numbers");
+    }
+    None
 }
 
 /// The dotted key path the TOML parser attaches to a deserialization error.
@@ -1253,6 +1285,23 @@ hip   = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10.5]
         let mode = fs::metadata(&path).unwrap().permissions().mode() & 0o777;
         assert_eq!(mode, 0o640);
         fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// The two slips of a hand edit the TOML parser words obscurely are
+    /// named, at their place.
+    #[test]
+    fn a_decimal_comma_or_a_missing_comma_is_named() {
+        let comma = SCHEMA_EXAMPLE.replace("hip = 90.0", "hip = 90,0");
+        let e = load(&comma).unwrap_err();
+        assert!(e.to_string().contains("decimal point, not a comma"), "{e}");
+        let line = comma.lines().position(|l| l == "hip = 90,0").unwrap() + 1;
+        assert_eq!(e.line, Some(line), "{e}");
+        let missing = SCHEMA_EXAMPLE.replace("[85.0, 85.0,", "[85.0 85.0,");
+        let e = load(&missing).unwrap_err();
+        assert!(e.to_string().contains("a comma is missing"), "{e}");
+        // Other syntax errors keep the parser's words alone.
+        let e = load(&SCHEMA_EXAMPLE.replace("[pose]", "[pose")).unwrap_err();
+        assert!(!e.to_string().contains("comma"), "{e}");
     }
 
     /// A user's file, saved over after one node and one switch changed:
