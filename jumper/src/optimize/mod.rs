@@ -344,7 +344,10 @@ impl OptimizeSettings {
             if let Some(n) = nodes.iter().find(|&&n| n >= NODES) {
                 return bad(
                     "free_nodes",
-                    &format!("holds node {n}: the nodes are 0 to 9"),
+                    &format!(
+                        "holds node {n}: free_nodes counts from 0, so the nodes are 0 to 9 \
+                         (the editor's and the reports' nodes 1 to 10)"
+                    ),
                 );
             }
             if let Some(n) =
