@@ -828,7 +828,8 @@ fn saved_optima_meet_every_constraint_when_resimulated() {
 }
 
 /// An output that cannot be written is found before the budget is spent
-/// (the message is the preflight's, not the final save's).
+/// (the message is the preflight's, not the final save's); a missing
+/// folder is no such output.
 #[test]
 fn jumper_optimize_checks_its_output_before_running() {
     let dir = tempfile::tempdir().unwrap();
@@ -839,7 +840,8 @@ fn jumper_optimize_checks_its_output_before_running() {
         .args(["optimize", "--evaluations", "200", "--settings"])
         .arg(&input)
         .arg("-o")
-        .arg(dir.path().join("no-such-dir").join("best.toml"))
+        // Under a file: no folder can be made there.
+        .arg(input.join("best.toml"))
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
@@ -848,6 +850,16 @@ fn jumper_optimize_checks_its_output_before_running() {
         err.contains("cannot write the best settings there"),
         "{err}"
     );
+    // A folder that is missing is made, as `simulate --out` makes its own.
+    let best = dir.path().join("runs").join("today").join("best.toml");
+    let out = Command::new(env!("CARGO_BIN_EXE_jumper"))
+        .args(["optimize", "--evaluations", "5", "--settings"])
+        .arg(&input)
+        .arg("-o")
+        .arg(&best)
+        .output()
+        .unwrap();
+    assert!(Settings::load(&best).is_ok(), "{out:?}");
 }
 
 /// Ctrl-C (SIGINT) stops a run cleanly: the best so far is saved, reported
