@@ -8,14 +8,12 @@ use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
-/// Writes `bytes` to `path` atomically (see [`write_with`]).
+/// Writes `bytes` to `path` atomically (see [`write_with`]), through the
+/// temporary file's own handle.
 pub fn write(path: &Path, bytes: &[u8]) -> io::Result<()> {
-    write_with(path, |tmp| {
-        fs::OpenOptions::new()
-            .write(true)
-            .truncate(true)
-            .open(tmp)?
-            .write_all(bytes)
+    replace(path, |_, file| {
+        file.write_all(bytes)?;
+        file.sync_all()
     })
 }
 
@@ -26,15 +24,31 @@ pub fn write(path: &Path, bytes: &[u8]) -> io::Result<()> {
 /// [`target`]. The temporary file is removed on any error, and the old file
 /// keeps its content.
 pub fn write_with(path: &Path, write: impl FnOnce(&Path) -> io::Result<()>) -> io::Result<()> {
+    replace(path, |tmp, _| {
+        write(tmp)?;
+        // The encoder wrote by the path: flush what it wrote through a
+        // handle that may write (syncing needs one on some systems).
+        fs::OpenOptions::new().write(true).open(tmp)?.sync_all()
+    })
+}
+
+/// The temporary file made, filled and flushed by `fill`, its permissions
+/// set to the old file's, then renamed over `path`'s [`target`]; removed on
+/// any error.
+fn replace(
+    path: &Path,
+    fill: impl FnOnce(&Path, &mut fs::File) -> io::Result<()>,
+) -> io::Result<()> {
     let path = &target(path)?;
-    let tmp = create_temp(path)?;
+    let (tmp, mut file) = create_temp(path)?;
     let result = (|| {
-        write(&tmp)?;
-        // Keep the old file's permissions (a fresh file gets the umask's).
+        fill(&tmp, &mut file)?;
+        drop(file);
+        // Keep the old file's permissions (a fresh file gets the umask's);
+        // after the writes, so a read-only old file is no obstacle.
         if let Ok(meta) = fs::metadata(path) {
             fs::set_permissions(&tmp, meta.permissions())?;
         }
-        fs::File::open(&tmp)?.sync_all()?;
         fs::rename(&tmp, path)
     })();
     match result {
@@ -53,7 +67,7 @@ pub fn write_with(path: &Path, write: impl FnOnce(&Path) -> io::Result<()>) -> i
 /// writes it: that it is a file or not there yet, and that a temporary file
 /// can be created (and is removed again) next to it.
 pub fn check_writable(path: &Path) -> io::Result<()> {
-    let tmp = create_temp(&target(path)?)?;
+    let (tmp, _) = create_temp(&target(path)?)?;
     fs::remove_file(&tmp)
 }
 
@@ -61,7 +75,12 @@ pub fn check_writable(path: &Path) -> io::Result<()> {
 /// if missing: `jumper optimize -o runs/best.toml` makes `runs` as
 /// `jumper simulate --out runs` does.
 pub fn create_folder_of(path: &Path) -> io::Result<()> {
-    fs::create_dir_all(folder(&target(path)?))
+    // A path that is no file (a folder, a loop of links) is the save's
+    // error to report, with its own words.
+    match target(path) {
+        Ok(target) => fs::create_dir_all(folder(&target)),
+        Err(_) => Ok(()),
+    }
 }
 
 /// The file an atomic save replaces for `path`: the file a symbolic link
@@ -124,9 +143,9 @@ static TEMP_COUNTER: AtomicU64 = AtomicU64::new(0);
 
 /// Creates a fresh, empty temporary file next to `path`, named after it and
 /// ending in its extension (`.task9.toml.1234.0.tmp.toml`), and returns its
-/// path. Never an existing file: a leftover of a crashed process with the
-/// same id is left alone and another name tried.
-fn create_temp(path: &Path) -> io::Result<PathBuf> {
+/// path and handle. Never an existing file: a leftover of a crashed process
+/// with the same id is left alone and another name tried.
+fn create_temp(path: &Path) -> io::Result<(PathBuf, fs::File)> {
     let name = path
         .file_name()
         .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "the path names no file"))?
@@ -146,7 +165,7 @@ fn create_temp(path: &Path) -> io::Result<PathBuf> {
             .create_new(true)
             .open(&tmp)
         {
-            Ok(_) => return Ok(tmp),
+            Ok(file) => return Ok((tmp, file)),
             Err(e) if e.kind() == io::ErrorKind::AlreadyExists => last_error = Some(e),
             Err(e) => return Err(e),
         }

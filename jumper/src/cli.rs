@@ -105,14 +105,20 @@ pub struct InitArgs {
     /// file's).
     #[arg(long, allow_hyphen_values = true)]
     pub hip: Option<f64>,
-    /// Switch the passive ground-contact torque on (a file's switch stays
-    /// as it is without the flag).
-    #[arg(long)]
+    /// Switch the passive ground-contact torque on (without it or
+    /// --no-ground, a file's switch stays as it is).
+    #[arg(long, conflicts_with = "no_ground")]
     pub ground: bool,
-    /// Switch the passive ligament torques on (a file's switch stays as it
-    /// is without the flag).
+    /// Switch a file's ground-contact torque off.
     #[arg(long)]
+    pub no_ground: bool,
+    /// Switch the passive ligament torques on (without it or
+    /// --no-ligament, a file's switch stays as it is).
+    #[arg(long, conflicts_with = "no_ligament")]
     pub ligament: bool,
+    /// Switch a file's ligament torques off.
+    #[arg(long)]
+    pub no_ligament: bool,
     /// Override a model parameter (repeatable), written to the file's
     /// `[model]` table and used for the static torques: e.g. `--param
     /// m_trunk=65`. Names, units and defaults: jumper/models/jumper.model.
@@ -122,8 +128,12 @@ pub struct InitArgs {
     /// rise, 200 ms fall, peaks from the envelopes): the curves become
     /// excitations. The static torques hold with it too, unless one exceeds
     /// its generator's maximum at rest (T0; a warning says so).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "no_activation")]
     pub activation: bool,
+    /// Drop a file's `[activation]` table: the curves are joint torques
+    /// again.
+    #[arg(long)]
+    pub no_activation: bool,
     /// Write the settings to this file (atomically) instead of standard output.
     #[arg(long, short = 'o', value_name = "FILE")]
     pub output: Option<PathBuf>,
@@ -159,6 +169,11 @@ fn saturated_static_torques(settings: &Settings) -> Vec<String> {
 }
 
 /// Runs `jumper init`.
+/// A switch of `jumper init`: on by `--x`, off by `--no-x`, else as it was.
+fn switch(on: bool, off: bool, was: bool) -> bool {
+    (was || on) && !off
+}
+
 pub fn run_init(args: &InitArgs) -> ExitCode {
     let start = match &args.settings {
         Some(path) => match Settings::load(path) {
@@ -190,14 +205,15 @@ pub fn run_init(args: &InitArgs) -> ExitCode {
     let mut settings = Settings {
         pose,
         passive: settings::Passive {
-            ground: args.ground || start.passive.ground,
-            ligament: args.ligament || start.passive.ligament,
-            ..start.passive.clone()
+            ground: switch(args.ground, args.no_ground, start.passive.ground),
+            ligament: switch(args.ligament, args.no_ligament, start.passive.ligament),
+            ..start.passive
         },
         model,
-        activation: match (&start.activation, args.activation) {
-            (Some(a), _) => Some(a.clone()),
-            (None, on) => on.then(Default::default),
+        activation: match (&start.activation, args.activation, args.no_activation) {
+            (_, _, true) => None,
+            (Some(a), _, false) => Some(*a),
+            (None, on, false) => on.then(Default::default),
         },
         ..start
     };
@@ -276,7 +292,8 @@ struct JsonReport<'a> {
     /// ([`Summary::warnings`], then the envelope excursions, then the nodes
     /// beyond their joints' peaks); empty for a jump a body could make.
     warnings: Vec<String>,
-    /// `jump`, `no_take_off` or `not_possible`: the report's verdict line.
+    /// `jump`, `no_take_off`, `not_possible` or `partial`: the report's
+    /// verdict line.
     verdict: Verdict,
     #[serde(skip_serializing_if = "Option::is_none")]
     timing: Option<Timing>,
@@ -349,6 +366,7 @@ pub fn run_simulate(args: &SimulateArgs) -> ExitCode {
     let excursions = envelope::check(&settings, &result.samples);
     let beyond = envelope::nodes_beyond_peak(&settings);
     let warnings = jump_warnings(&result.summary, &excursions, &beyond);
+    let verdict = Verdict::of(&result.summary, &excursions, &beyond, error.is_some());
     let error_text = error
         .as_ref()
         .map(|e| failure_text(&args.settings, &settings, e));
@@ -366,7 +384,7 @@ pub fn run_simulate(args: &SimulateArgs) -> ExitCode {
             integrator: &result.stats,
             envelope: &excursions,
             warnings,
-            verdict: Verdict::of(&result.summary, &excursions),
+            verdict,
             timing,
             error: json_error,
             files: files.iter().map(|p| p.display().to_string()).collect(),
@@ -381,7 +399,7 @@ pub fn run_simulate(args: &SimulateArgs) -> ExitCode {
             &settings_lines(&settings),
             &result,
             error.as_ref(),
-            &excursions,
+            verdict,
             &warnings,
             timing,
             &files,
@@ -437,12 +455,26 @@ enum Verdict {
     NoTakeOff,
     /// A check of a real motion fails (see the warnings).
     NotPossible,
+    /// The integration stopped early: no verdict on a motion not simulated
+    /// to its end.
+    Partial,
 }
 
 impl Verdict {
-    fn of(summary: &Summary, excursions: &[Excursion]) -> Self {
+    /// The verdict on a run: `partial` when it failed before its end; a
+    /// node beyond its joint's peak fails the envelope check even where no
+    /// output sample shows it.
+    fn of(
+        summary: &Summary,
+        excursions: &[Excursion],
+        beyond: &[NodeBeyondPeak],
+        partial: bool,
+    ) -> Self {
+        if partial {
+            return Verdict::Partial;
+        }
         match (
-            summary.is_possible() && excursions.is_empty(),
+            summary.is_possible() && excursions.is_empty() && beyond.is_empty(),
             summary.clean_takeoff(),
         ) {
             (true, true) => Verdict::Jump,
@@ -464,6 +496,9 @@ impl Verdict {
             }
             Verdict::NotPossible => {
                 "verdict              not a motion a body could make (see the warnings)\n"
+            }
+            Verdict::Partial => {
+                "verdict              none: the integration stopped before the end (PARTIAL RUN)\n"
             }
         }
     }
@@ -489,7 +524,7 @@ fn text_report(
     settings_lines: &[String],
     result: &SimResult,
     failure: Option<&SimError>,
-    excursions: &[Excursion],
+    verdict: Verdict,
     warnings: &[String],
     timing: Option<Timing>,
     files: &[PathBuf],
@@ -510,7 +545,7 @@ fn text_report(
     for w in warnings {
         text.push_str(&format!("warning              {w}\n"));
     }
-    text.push_str(Verdict::of(&result.summary, excursions).line());
+    text.push_str(verdict.line());
     text.push_str(&format!(
         "integrator           {} (rtol {:e}, atol {:e}): {} steps ({} rejected), {} f evals, {} Jacobians, {} LU\n",
         s.integrator,

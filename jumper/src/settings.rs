@@ -350,7 +350,8 @@ impl Settings {
 
     /// Whether `other` moves the jumper as these settings do: the two
     /// differ at most in the `[optimize]` table, which only the optimizer
-    /// and the envelope warnings read.
+    /// and the envelope warnings read (and, with activation dynamics, the
+    /// generators' peaks: its envelopes).
     pub fn same_motion(&self, other: &Settings) -> bool {
         // Destructured so that a new field has to be sorted in here.
         let Settings {
@@ -366,6 +367,9 @@ impl Settings {
             && *controls == other.controls
             && *model == other.model
             && *activation == other.activation
+            && (activation.is_none()
+                || crate::optimize::envelope::of_settings(self).0
+                    == crate::optimize::envelope::of_settings(other).0)
     }
 
     /// These settings with curve `j` locked or freed: the `[optimize]`
@@ -468,11 +472,16 @@ impl Settings {
         let origin = path.display().to_string();
         self.check()
             .map_err(|p| p.locate("", &origin, &Spans::default()))?;
-        // A file that cannot be read is replaced whole, as before: the
-        // write that follows reports what is wrong with the path.
-        let text = match fs::read_to_string(path) {
-            Ok(old) => self.to_toml_text_like(&old),
-            Err(_) => self.to_toml_string(),
+        // Only a regular file is read for its layout (a pipe would block);
+        // anything else is written whole, and the write says what is wrong
+        // with the path.
+        let old = atomic::target(path)
+            .ok()
+            .filter(|t| fs::metadata(t).is_ok_and(|m| m.is_file()))
+            .and_then(|t| fs::read_to_string(t).ok());
+        let text = match old {
+            Some(old) => self.to_toml_text_like(&old),
+            None => self.to_toml_string(),
         };
         atomic::write(path, text.as_bytes()).map_err(|source| {
             SettingsError::new(
@@ -716,8 +725,14 @@ impl fmt::Display for SettingsErrorKind {
             ),
             WrongNodeCount { curve, found } => write!(
                 f,
-                "`{curve}` has {found} node{}, expected {NODES}",
-                if *found == 1 { "" } else { "s" }
+                "`{curve}` has {found} node{}, expected {NODES}{}",
+                if *found == 1 { "" } else { "s" },
+                // `[85,0, 85,0, ...]` reads as twice the numbers.
+                if *found == 2 * NODES {
+                    " (a decimal comma? numbers take a point: 85.0, not 85,0)"
+                } else {
+                    ""
+                }
             ),
             NonFinite { key, found } => write!(f, "`{key}` is {found}: it must be a finite number"),
             NonPositiveDuration { found } => write!(
@@ -901,9 +916,12 @@ fn syntax_hint(text: &str, offset: usize) -> Option<&'static str> {
     if digit_before && digit_after {
         return Some("numbers take a decimal point, not a comma: 90.0, not 90,0");
     }
+    // Inside an array: its `[` opened after the last `]` (a table header
+    // closes its own).
+    let in_array = before.rfind('[') > before.rfind(']');
     let value = rest.split([',', ']', '\n', '#']).next()?;
     let words: Vec<&str> = value.split_whitespace().collect();
-    if words.len() > 1 && words.iter().all(|w| w.parse::<f64>().is_ok()) {
+    if in_array && words.len() > 1 && words.iter().all(|w| w.parse::<f64>().is_ok()) {
         return Some("a comma is missing between two numbers");
     }
     None
@@ -1287,6 +1305,33 @@ hip   = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10.5]
         fs::remove_dir_all(&dir).unwrap();
     }
 
+    /// An `[optimize]` edit leaves the motion alone, unless activation
+    /// dynamics take their generators' peaks from its envelopes.
+    #[test]
+    fn same_motion_reads_the_envelopes_only_under_activation() {
+        let plain = Settings::default();
+        let locked = plain.with_curve_locked(0, true);
+        assert!(plain.same_motion(&locked));
+        let mut stronger = plain.clone();
+        let mut o = OptimizeSettings::default();
+        o.envelope.knee.extension_t0 *= 1.5;
+        stronger.optimize = Some(o);
+        assert!(plain.same_motion(&stronger));
+        let activated = Settings {
+            activation: Some(Default::default()),
+            ..plain.clone()
+        };
+        let activated_stronger = Settings {
+            activation: Some(Default::default()),
+            ..stronger
+        };
+        assert!(!activated.same_motion(&activated_stronger));
+        assert!(activated.same_motion(&activated.with_curve_locked(0, true)));
+        let mut knee = plain.clone();
+        knee.controls.knee[3] += 1.0;
+        assert!(!plain.same_motion(&knee));
+    }
+
     /// The two slips of a hand edit the TOML parser words obscurely are
     /// named, at their place.
     #[test]
@@ -1299,6 +1344,15 @@ hip   = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10.5]
         let missing = SCHEMA_EXAMPLE.replace("[85.0, 85.0,", "[85.0 85.0,");
         let e = load(&missing).unwrap_err();
         assert!(e.to_string().contains("a comma is missing"), "{e}");
+        // Not in an array, two numbers are no missing comma.
+        let e = load(&SCHEMA_EXAMPLE.replace("hip = 90.0", "hip = 90 5")).unwrap_err();
+        assert!(!e.to_string().contains("comma"), "{e}");
+        let e = load(&SCHEMA_EXAMPLE.replace(
+            "85.0, 85.0, 85.0, 85.0, 85.0, 85.0, 85.0, 85.0, 85.0, 85.0",
+            "85,0, 85,0, 85,0, 85,0, 85,0, 85,0, 85,0, 85,0, 85,0, 85,0",
+        ))
+        .unwrap_err();
+        assert!(e.to_string().contains("decimal comma"), "{e}");
         // Other syntax errors keep the parser's words alone.
         let e = load(&SCHEMA_EXAMPLE.replace("[pose]", "[pose")).unwrap_err();
         assert!(!e.to_string().contains("comma"), "{e}");

@@ -91,6 +91,11 @@ fn init_from_a_file_reinitializes_it_in_place() {
     let f = v["final_normal_force"].as_f64().unwrap();
     assert!((f - weight).abs() < 1e-6 * weight, "{f} against {weight}");
     assert!(model.total_mass() > Model::default().total_mass());
+    // A file's switch can be turned off too.
+    run_ok(["init", "--settings", p, "--no-ligament", "-o", p]);
+    let off = Settings::load(&path).unwrap();
+    assert!(!off.passive.ligament && off.passive.ground);
+    assert_eq!(off.pose, after.pose);
 }
 
 #[test]

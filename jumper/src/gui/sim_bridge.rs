@@ -12,7 +12,7 @@ use egui_plot::PlotPoint;
 use crate::eom;
 use crate::optimize::envelope::{self, Excursion};
 use crate::settings::Settings;
-use crate::simulate::{Jumper, SimOptions, SimResult, simulate_jumper};
+use crate::simulate::{Jumper, SimErrorKind, SimOptions, SimResult, simulate_jumper};
 
 pub use crate::summary::NEAR_ZERO_FRACTION;
 
@@ -150,7 +150,11 @@ pub fn simulate(settings: &Settings) -> Result<Run, String> {
     };
     let result = simulate_jumper(&jumper, &options).map_err(|e| {
         // A huge torque fails as a step size or a state: name the node.
-        match envelope::likely_cause(settings) {
+        let failed = matches!(
+            e.kind,
+            SimErrorKind::Integration(_) | SimErrorKind::NonFiniteTorque(_)
+        );
+        match envelope::likely_cause(settings).filter(|_| failed) {
             Some(cause) => format!("{e}; {cause}"),
             None => e.to_string(),
         }

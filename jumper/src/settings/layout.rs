@@ -43,8 +43,13 @@ fn merge_item(old: &mut Item, new: &Item) {
     match (old, new) {
         (Item::Table(old), Item::Table(new)) => merge_table(old, new),
         (Item::Value(old), Item::Value(new)) => merge_value(old, new),
-        // A table written inline, or a value that became a table: the new
-        // form, in the old one's place.
+        // A table the user wrote inline stays inline (the program writes
+        // only standard tables).
+        (Item::Value(Value::InlineTable(old)), Item::Table(new)) => {
+            merge_inline(old, &new.clone().into_inline_table())
+        }
+        // A value that became a table, or the other way: the new form, in
+        // the old one's place.
         (old, new) => *old = unplaced(new.clone()),
     }
 }
@@ -189,6 +194,20 @@ hip   = [0, 0, 0, 0, 0, 0, 0, 0, 0, 0]
             "{merged}"
         );
         assert!(merged.starts_with("# My squat for task 3"), "{merged}");
+    }
+
+    /// A table written inline (with a comment after it) stays as written
+    /// while its values do, and only a changed value changes in it.
+    #[test]
+    fn an_inline_table_stays_inline() {
+        let old = "format = \"jumper-settings/1\"\n\
+                   [optimize]\n\
+                   envelope.hip = { extension_t0 = 500, flexion_t0 = 250.0 }  # my hip\n";
+        let new = "format = \"jumper-settings/1\"\n\
+                   [optimize.envelope.hip]\nextension_t0 = 500.0\nflexion_t0 = 250.0\n";
+        assert_eq!(keep_layout(old, new).unwrap(), old);
+        let merged = keep_layout(old, &new.replace("250.0", "260.5")).unwrap();
+        assert_eq!(merged, old.replace("250.0", "260.5"));
     }
 
     #[test]
