@@ -63,7 +63,7 @@ fn replace(
     }
 }
 
-/// Checks, before a long run, that `path` can be written the way [`write`]
+/// Checks, before a long run, that `path` can be written the way [`write()`]
 /// writes it: that it is a file or not there yet, and that a temporary file
 /// can be created (and is removed again) next to it.
 pub fn check_writable(path: &Path) -> io::Result<()> {

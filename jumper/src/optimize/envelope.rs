@@ -441,7 +441,7 @@ pub fn nodes_beyond_peak(settings: &Settings) -> Vec<NodeBeyondPeak> {
 /// How many times its joint's peak a node must ask to be named as the
 /// likely cause of a failed simulation: a torque a little beyond the peak
 /// is a strong jump, one ten times beyond is a typo.
-const LIKELY_CAUSE_RATIO: f64 = 10.0;
+pub const LIKELY_CAUSE_RATIO: f64 = 10.0;
 
 /// For the message of a failed simulation: the node furthest beyond its
 /// joint's peak (by the ratio), if it asks [`LIKELY_CAUSE_RATIO`] times
