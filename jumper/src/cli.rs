@@ -168,12 +168,12 @@ fn saturated_static_torques(settings: &Settings) -> Vec<String> {
         .collect()
 }
 
-/// Runs `jumper init`.
 /// A switch of `jumper init`: on by `--x`, off by `--no-x`, else as it was.
 fn switch(on: bool, off: bool, was: bool) -> bool {
     (was || on) && !off
 }
 
+/// Runs `jumper init`.
 pub fn run_init(args: &InitArgs) -> ExitCode {
     let start = match &args.settings {
         Some(path) => match Settings::load(path) {
