@@ -183,3 +183,84 @@ fn sync_dir(dir: &Path) {
     #[cfg(not(unix))]
     let _ = dir;
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scratch(test: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("jumper-atomic-{test}-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&dir);
+        fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    fn entries(dir: &Path) -> Vec<String> {
+        let mut names: Vec<String> = fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        names
+    }
+
+    /// A writer that fails half-way leaves the old file as it was and no
+    /// temporary file behind; one that succeeds replaces it, keeping its
+    /// permissions, and the temporary it wrote had the file's extension.
+    #[test]
+    fn a_failed_write_leaves_the_old_file_and_no_temporary() {
+        let dir = scratch("fail");
+        let path = dir.join("plot.png");
+        fs::write(&path, b"old").unwrap();
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            fs::set_permissions(&path, fs::Permissions::from_mode(0o640)).unwrap();
+        }
+        let e = write_with(&path, |tmp| {
+            fs::write(tmp, b"half")?;
+            Err(io::Error::other("the encoder gave up"))
+        })
+        .unwrap_err();
+        assert_eq!(e.to_string(), "the encoder gave up");
+        assert_eq!(fs::read(&path).unwrap(), b"old");
+        assert_eq!(entries(&dir), ["plot.png"]);
+
+        let mut seen = None;
+        write_with(&path, |tmp| {
+            seen = tmp.extension().map(|e| e.to_string_lossy().into_owned());
+            fs::write(tmp, b"new")
+        })
+        .unwrap();
+        assert_eq!(seen.as_deref(), Some("png"));
+        assert_eq!(fs::read(&path).unwrap(), b"new");
+        assert_eq!(entries(&dir), ["plot.png"]);
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let mode = fs::metadata(&path).unwrap().permissions().mode() & 0o777;
+            assert_eq!(mode, 0o640);
+        }
+        write(&path, b"bytes").unwrap();
+        assert_eq!(fs::read(&path).unwrap(), b"bytes");
+        assert_eq!(entries(&dir), ["plot.png"]);
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// `check_writable` leaves nothing behind; a folder is no file to
+    /// replace, and a missing folder is made by `create_folder_of`.
+    #[test]
+    fn checks_and_folders() {
+        let dir = scratch("check");
+        let path = dir.join("best.toml");
+        check_writable(&path).unwrap();
+        assert!(entries(&dir).is_empty());
+        assert!(check_writable(&dir).is_err());
+        assert!(write(&dir, b"x").is_err());
+        let deep = dir.join("a").join("b").join("best.toml");
+        create_folder_of(&deep).unwrap();
+        write(&deep, b"x").unwrap();
+        assert_eq!(fs::read(&deep).unwrap(), b"x");
+        fs::remove_dir_all(&dir).unwrap();
+    }
+}
