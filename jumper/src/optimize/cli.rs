@@ -340,7 +340,7 @@ fn text_report(output: &Path, config: &OptimizeSettings, r: &OptimizeResult) -> 
     ));
     for p in &r.phases {
         t.push_str(&format!(
-            "  {:<9} {:>6} generations {:>8} evaluations {:>6.1} s  best feasible {}  stop {}\n",
+            "  {:<9} {:>6} generations {:>8} evaluations {:>6.1} s  best feasible {}  stop {}  ({})\n",
             p.phase.to_string(),
             p.generations,
             p.evaluations,
@@ -350,7 +350,8 @@ fn text_report(output: &Path, config: &OptimizeSettings, r: &OptimizeResult) -> 
             } else {
                 "none".to_string()
             },
-            p.stop
+            p.stop,
+            p.how
         ));
     }
     t

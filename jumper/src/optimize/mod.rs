@@ -501,6 +501,55 @@ impl fmt::Display for Phase {
     }
 }
 
+/// How a phase searched, for the report.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum How {
+    /// CMA-ES (`method = "cmaes"`).
+    Cmaes,
+    /// The SQP from the input's nodes (no guess).
+    Input,
+    /// The SQP from an inverse-dynamics path ([`guess::start_path`]), by
+    /// multiple or single shooting, after a homotopy when curves are
+    /// locked.
+    Path {
+        path: usize,
+        homotopy: bool,
+        multiple_shooting: bool,
+    },
+}
+
+impl fmt::Display for How {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            How::Cmaes => write!(f, "CMA-ES"),
+            How::Input => write!(f, "the SQP from the input's nodes"),
+            How::Path {
+                path,
+                homotopy,
+                multiple_shooting,
+            } => {
+                let countermovement = guess::start_path(path, 1.0).dip.iter().any(|&d| d != 0.0);
+                write!(
+                    f,
+                    "path {path}{}: {}",
+                    if countermovement {
+                        " (countermovement)"
+                    } else {
+                        ""
+                    },
+                    match (homotopy, multiple_shooting) {
+                        (true, true) => "homotopy, then multiple and single shooting",
+                        (true, false) => "homotopy, then single shooting",
+                        (false, true) => "multiple, then single shooting",
+                        (false, false) => "single shooting",
+                    }
+                )
+            }
+        }
+    }
+}
+
 /// The best candidate so far.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Best {
@@ -544,6 +593,8 @@ pub struct PhaseReport {
     pub stop: StopReason,
     /// The best height (m) found in this phase among feasible candidates (NaN if none).
     pub best_feasible_height: f64,
+    /// How the phase searched, for the report.
+    pub how: How,
 }
 
 /// The result of [`Optimizer::run`].
@@ -1044,6 +1095,7 @@ impl Optimizer {
             seconds: clock.elapsed() - budget.t0,
             stop: stop_reason,
             best_feasible_height,
+            how: How::Cmaes,
         }
     }
 }
@@ -1859,6 +1911,15 @@ impl Optimizer {
                 seconds: clock.elapsed() - t0,
                 stop: reason,
                 best_feasible_height: phase_best_height,
+                how: if c.guess {
+                    How::Path {
+                        path: path_index,
+                        homotopy,
+                        multiple_shooting: shooting_stage.is_some(),
+                    }
+                } else {
+                    How::Input
+                },
             }),
         }
     }
@@ -1998,6 +2059,33 @@ fn consider(
 mod tests {
     use super::*;
 
+    /// The report names each start's path, with the countermovement of
+    /// the paths that dip, and the stages it runs.
+    #[test]
+    fn a_start_is_described_by_its_path_and_stages() {
+        let how = |path, homotopy, multiple_shooting| {
+            How::Path {
+                path,
+                homotopy,
+                multiple_shooting,
+            }
+            .to_string()
+        };
+        let dips: Vec<usize> = (0..6)
+            .filter(|&k| guess::start_path(k, 0.5).dip.iter().any(|&d| d > 0.0))
+            .collect();
+        assert_eq!(dips, [2, 4]);
+        assert_eq!(
+            how(2, false, true),
+            "path 2 (countermovement): multiple, then single shooting"
+        );
+        assert_eq!(
+            how(0, true, true),
+            "path 0: homotopy, then multiple and single shooting"
+        );
+        assert_eq!(How::Input.to_string(), "the SQP from the input's nodes");
+    }
+
     #[test]
     fn a_later_start_runs_only_with_what_the_first_used_left() {
         let first = PhaseReport {
@@ -2007,6 +2095,7 @@ mod tests {
             seconds: 20.0,
             stop: StopReason::TrustRegion,
             best_feasible_height: 0.3,
+            how: How::Input,
         };
         assert!(!room_for_another(&first, 10.0, None));
         assert!(room_for_another(&first, 20.0, None));
