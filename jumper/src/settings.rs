@@ -450,12 +450,13 @@ impl Settings {
         if !is_settings_file {
             return fresh;
         }
-        match layout::keep_layout(old, &fresh) {
-            Some(merged)
-                if Settings::from_toml_str(&merged, "").is_ok_and(|back| back == *self) =>
-            {
-                merged
-            }
+        // Read back to the same canonical text: the same settings, bit for
+        // bit (`-0.0` is not `0.0` here, as it is to `==`).
+        let reads_the_same = |text: &str| {
+            Settings::from_toml_str(text, "").is_ok_and(|back| back.to_toml_string() == fresh)
+        };
+        match layout::keep_layout(old, &fresh, reads_the_same) {
+            Some(merged) if reads_the_same(&merged) => merged,
             _ => fresh,
         }
     }
@@ -1403,6 +1404,13 @@ hip   = [100, 100, 100, 100, 100, 100, 100, 100, 100, 100]
         assert!(saved.starts_with("# Task 3, my deeper squat."), "{saved}");
         assert!(saved.contains("[optimize]"), "{saved}");
         assert_eq!(Settings::load(&path).unwrap(), locked);
+        // Only the key that matters: the table's forty defaults stay out.
+        let optimize = &saved[saved.find("[optimize]").unwrap()..];
+        assert_eq!(
+            optimize.trim_end(),
+            "[optimize]\nfree_curves = [\"ankle\", \"knee\", \"hip\"]",
+            "{saved}"
+        );
         s.save(&path).unwrap();
         assert_eq!(fs::read_to_string(&path).unwrap(), expect);
     }

@@ -7,8 +7,10 @@
 //! The merge works on the two documents' syntax trees (`toml_edit`): the
 //! old file's tree, and the tree of the text [`Settings::to_toml_string`]
 //! writes. Keys the new text lacks are dropped, keys it adds are appended
-//! to their table. The caller checks that the merged text reads back as
-//! the settings it saves, and writes the fresh text when it does not.
+//! to their table, unless they only restate a default: the program writes
+//! every key of a table (`[optimize]` has some forty), a user only the few
+//! that matter. The caller checks that the merged text reads back as the
+//! settings it saves, and writes the fresh text when it does not.
 //!
 //! [`Settings::to_toml_string`]: super::Settings::to_toml_string
 
@@ -16,13 +18,81 @@ use toml_edit::{DocumentMut, InlineTable, Item, Table, Value};
 
 /// `new` (a whole settings file as [`Settings::to_toml_string`] writes it)
 /// in the layout of `old`, or `None` when `old` is not a TOML document.
+/// A key `old` lacks is left out again where `reads_the_same` says the text
+/// without it still reads as `new` (it restated a default).
 ///
 /// [`Settings::to_toml_string`]: super::Settings::to_toml_string
-pub(super) fn keep_layout(old: &str, new: &str) -> Option<String> {
-    let mut merged: DocumentMut = old.parse().ok()?;
+pub(super) fn keep_layout(
+    old: &str,
+    new: &str,
+    reads_the_same: impl Fn(&str) -> bool,
+) -> Option<String> {
+    let old: DocumentMut = old.parse().ok()?;
     let new: DocumentMut = new.parse().ok()?;
+    let mut merged = old.clone();
     merge_table(merged.as_table_mut(), new.as_table());
+    let mut added = Vec::new();
+    key_paths(merged.as_item(), &mut Vec::new(), &mut added);
+    added.retain(|path| find(old.as_item(), path).is_none());
+    // Leaves before the tables that hold them (they come after them).
+    for path in added.iter().rev() {
+        let mut trial = merged.clone();
+        if remove(trial.as_item_mut(), path) && reads_the_same(&trial.to_string()) {
+            merged = trial;
+        }
+    }
     Some(merged.to_string())
+}
+
+/// Every key path under `item`, a table's before its keys'.
+fn key_paths(item: &Item, prefix: &mut Vec<String>, out: &mut Vec<Vec<String>>) {
+    let mut visit = |key: &str, inner: &Item, prefix: &mut Vec<String>| {
+        prefix.push(key.to_string());
+        out.push(prefix.clone());
+        key_paths(inner, prefix, out);
+        prefix.pop();
+    };
+    match item {
+        Item::Table(t) => {
+            for (key, inner) in t.iter() {
+                visit(key, inner, prefix);
+            }
+        }
+        Item::Value(Value::InlineTable(t)) => {
+            for (key, value) in t.iter() {
+                visit(key, &Item::Value(value.clone()), prefix);
+            }
+        }
+        _ => {}
+    }
+}
+
+/// The item at `path`, through tables and inline tables.
+fn find<'a>(item: &'a Item, path: &[String]) -> Option<&'a Item> {
+    match path.split_first() {
+        None => Some(item),
+        Some((key, rest)) => match item {
+            Item::Table(t) => find(t.get(key)?, rest),
+            Item::Value(Value::InlineTable(t)) => {
+                let (_, inner) = t.get_key_value(key)?;
+                find(inner, rest)
+            }
+            _ => None,
+        },
+    }
+}
+
+/// Removes the key at `path` under `item`; whether there was one.
+fn remove(item: &mut Item, path: &[String]) -> bool {
+    match (path, item) {
+        ([last], Item::Table(t)) => t.remove(last).is_some(),
+        ([last], Item::Value(Value::InlineTable(t))) => t.remove(last).is_some(),
+        ([key, rest @ ..], Item::Table(t)) => t.get_mut(key).is_some_and(|i| remove(i, rest)),
+        ([key, rest @ ..], Item::Value(Value::InlineTable(t))) => t
+            .get_key_value_mut(key)
+            .is_some_and(|(_, i)| remove(i, rest)),
+        _ => false,
+    }
 }
 
 /// Makes `old` hold `new`'s keys and values, keeping `old`'s formatting
@@ -169,12 +239,15 @@ hip   = [0, 0, 0, 0, 0, 0, 0, 0, 0, 0]
 
     #[test]
     fn unchanged_values_leave_the_file_as_it_was() {
-        assert_eq!(keep_layout(OLD, &new_text(200.0, true)).unwrap(), OLD);
+        assert_eq!(
+            keep_layout(OLD, &new_text(200.0, true), |_| false).unwrap(),
+            OLD
+        );
     }
 
     #[test]
     fn a_changed_value_is_the_only_change() {
-        let merged = keep_layout(OLD, &new_text(250.5, false)).unwrap();
+        let merged = keep_layout(OLD, &new_text(250.5, false), |_| false).unwrap();
         let expect = OLD
             .replace("ground = true", "ground = false")
             .replace("  200.0, 200.0, 200.0", "  250.5, 200.0, 200.0");
@@ -187,7 +260,7 @@ hip   = [0, 0, 0, 0, 0, 0, 0, 0, 0, 0]
             "{}[optimize]\nfree_curves = [\"knee\", \"hip\"]\n",
             new_text(200.0, true).replace("ligament = false\n", "")
         );
-        let merged = keep_layout(OLD, &new).unwrap();
+        let merged = keep_layout(OLD, &new, |_| false).unwrap();
         assert!(!merged.contains("ligament"), "{merged}");
         assert!(
             merged.ends_with("\n[optimize]\nfree_curves = [\"knee\", \"hip\"]\n"),
@@ -205,13 +278,13 @@ hip   = [0, 0, 0, 0, 0, 0, 0, 0, 0, 0]
                    envelope.hip = { extension_t0 = 500, flexion_t0 = 250.0 }  # my hip\n";
         let new = "format = \"jumper-settings/1\"\n\
                    [optimize.envelope.hip]\nextension_t0 = 500.0\nflexion_t0 = 250.0\n";
-        assert_eq!(keep_layout(old, new).unwrap(), old);
-        let merged = keep_layout(old, &new.replace("250.0", "260.5")).unwrap();
+        assert_eq!(keep_layout(old, new, |_| false).unwrap(), old);
+        let merged = keep_layout(old, &new.replace("250.0", "260.5"), |_| false).unwrap();
         assert_eq!(merged, old.replace("250.0", "260.5"));
     }
 
     #[test]
     fn not_toml_is_none() {
-        assert!(keep_layout("[pose\nankle = ", &new_text(1.0, true)).is_none());
+        assert!(keep_layout("[pose\nankle = ", &new_text(1.0, true), |_| true).is_none());
     }
 }
