@@ -586,7 +586,28 @@ fn check_parameter(name: &str, value: f64) -> Result<(), Problem> {
             "must not be negative (a length or distance along a segment)",
         ));
     }
+    if is_angle(info) && value.abs() > MAX_ANGLE_RAD {
+        return Err(invalid_constant(
+            "model",
+            name,
+            &format!(
+                "is more than a full turn: [model] angles are in radians \
+                 ({value} degrees would be {:.4})",
+                value.to_radians()
+            ),
+        ));
+    }
     Ok(())
+}
+
+/// The largest angle a `[model]` parameter in radians may take: a full
+/// turn. No segment angle is larger, and a number beyond it is degrees
+/// typed into a table that takes radians (`phi_foot0 = 157`).
+pub const MAX_ANGLE_RAD: f64 = std::f64::consts::TAU;
+
+/// A parameter in radians ([`MAX_ANGLE_RAD`]).
+pub fn is_angle(info: &ParamInfo) -> bool {
+    info.unit == "rad"
 }
 
 /// The model file's parameter of this name.
@@ -1308,6 +1329,24 @@ hip   = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10.5]
 
     /// An `[optimize]` edit leaves the motion alone, unless activation
     /// dynamics take their generators' peaks from its envelopes.
+    /// An angle in degrees typed into `[model]` is named as such, with its
+    /// value in radians; the model file's own angle passes.
+    #[test]
+    fn a_model_angle_beyond_a_full_turn_is_degrees_typed() {
+        let angles: Vec<&ParamInfo> = eom::PARAMETERS.iter().filter(|p| is_angle(p)).collect();
+        assert!(!angles.is_empty(), "the model has an angle parameter");
+        for info in angles {
+            assert!(check_parameter(info.name, info.default).is_ok());
+            let e = check_parameter(info.name, 157.0).unwrap_err();
+            let text = format!("{:?}", e.kind);
+            assert!(
+                text.contains("radians (157 degrees would be 2.7402)"),
+                "{text}"
+            );
+            assert!(check_parameter(info.name, -6.0).is_ok(), "within a turn");
+        }
+    }
+
     #[test]
     fn same_motion_reads_the_envelopes_only_under_activation() {
         let plain = Settings::default();
