@@ -185,17 +185,11 @@ fn sync_dir(dir: &Path) {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn scratch(test: &str) -> PathBuf {
-        let dir = std::env::temp_dir().join(format!("jumper-atomic-{test}-{}", std::process::id()));
-        let _ = fs::remove_dir_all(&dir);
-        fs::create_dir_all(&dir).unwrap();
-        dir
-    }
-
-    fn entries(dir: &Path) -> Vec<String> {
+    /// The names in `dir`, sorted (to see that no temporary is left).
+    pub(crate) fn entries(dir: &Path) -> Vec<String> {
         let mut names: Vec<String> = fs::read_dir(dir)
             .unwrap()
             .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
@@ -209,7 +203,8 @@ mod tests {
     /// permissions, and the temporary it wrote had the file's extension.
     #[test]
     fn a_failed_write_leaves_the_old_file_and_no_temporary() {
-        let dir = scratch("fail");
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().to_path_buf();
         let path = dir.join("plot.png");
         fs::write(&path, b"old").unwrap();
         #[cfg(unix)]
@@ -244,14 +239,14 @@ mod tests {
         write(&path, b"bytes").unwrap();
         assert_eq!(fs::read(&path).unwrap(), b"bytes");
         assert_eq!(entries(&dir), ["plot.png"]);
-        fs::remove_dir_all(&dir).unwrap();
     }
 
     /// `check_writable` leaves nothing behind; a folder is no file to
     /// replace, and a missing folder is made by `create_folder_of`.
     #[test]
     fn checks_and_folders() {
-        let dir = scratch("check");
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().to_path_buf();
         let path = dir.join("best.toml");
         check_writable(&path).unwrap();
         assert!(entries(&dir).is_empty());
@@ -261,6 +256,5 @@ mod tests {
         create_folder_of(&deep).unwrap();
         write(&deep, b"x").unwrap();
         assert_eq!(fs::read(&deep).unwrap(), b"x");
-        fs::remove_dir_all(&dir).unwrap();
     }
 }

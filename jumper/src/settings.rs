@@ -1110,6 +1110,7 @@ fn nodes_array(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::atomic::tests::entries as dir_entries;
     use std::path::PathBuf;
 
     /// The schema of issue 4, as a user would write it.
@@ -1147,15 +1148,6 @@ hip   = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10.5]
         let _ = fs::remove_dir_all(&dir);
         fs::create_dir_all(&dir).unwrap();
         dir
-    }
-
-    fn dir_entries(dir: &Path) -> Vec<String> {
-        let mut names: Vec<String> = fs::read_dir(dir)
-            .unwrap()
-            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-            .collect();
-        names.sort();
-        names
     }
 
     #[test]
