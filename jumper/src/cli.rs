@@ -17,7 +17,7 @@ use crate::optimize::envelope::{self, Excursion, NodeBeyondPeak};
 use crate::settings::{self, MAX_POSE_DEG, Pose, Settings};
 use crate::simulate::{
     self, DEFAULT_ATOL, DEFAULT_OUTPUT_STEP, DEFAULT_RTOL, Integrator, IntegratorStats, Jumper,
-    SimError, SimErrorKind, SimOptions, SimResult,
+    SimError, SimOptions, SimResult,
 };
 use crate::statics;
 use crate::summary::{JOINT_RANGES, Summary};
@@ -430,15 +430,10 @@ fn jump_warnings(
     w
 }
 
-/// A failed simulation's message, with the node that likely caused it when
-/// one asks more than its joint can give at any speed (a huge torque fails
-/// as a step size or a state, far from the node).
+/// A failed simulation's message, with the node that likely caused it
+/// ([`envelope::likely_cause`]).
 fn failure_text(path: &Path, settings: &Settings, e: &SimError) -> String {
-    let failed = matches!(
-        e.kind,
-        SimErrorKind::Integration(_) | SimErrorKind::NonFiniteTorque(_)
-    );
-    match envelope::likely_cause(settings).filter(|_| failed) {
+    match envelope::likely_cause(settings, e) {
         Some(cause) => format!("{}: {e}; {cause}", path.display()),
         None => format!("{}: {e}", path.display()),
     }

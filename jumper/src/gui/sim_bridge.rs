@@ -12,7 +12,7 @@ use egui_plot::PlotPoint;
 use crate::eom;
 use crate::optimize::envelope::{self, Excursion};
 use crate::settings::Settings;
-use crate::simulate::{Jumper, SimErrorKind, SimOptions, SimResult, simulate_jumper};
+use crate::simulate::{Jumper, SimOptions, SimResult, simulate_jumper};
 
 pub use crate::summary::NEAR_ZERO_FRACTION;
 
@@ -32,11 +32,7 @@ pub use crate::summary::Summary;
 pub fn warnings(run: &Run) -> Vec<String> {
     let mut w = run.summary.warnings();
     w.extend(run.excursions.iter().map(|e| e.brief()));
-    w.extend(
-        envelope::nodes_beyond_peak(&run.settings)
-            .iter()
-            .map(|n| n.describe()),
-    );
+    w.extend(run.beyond_peak.iter().map(|n| n.describe()));
     w
 }
 
@@ -82,6 +78,8 @@ pub struct Run {
     pub summary: Summary,
     /// Where the actuator torques leave their envelopes (a warning).
     pub excursions: Vec<Excursion>,
+    /// Control nodes beyond what their joint can give at any speed.
+    pub beyond_peak: Vec<envelope::NodeBeyondPeak>,
     pub plots: PlotData,
     /// Wall time of the simulation call.
     pub elapsed: Duration,
@@ -150,11 +148,7 @@ pub fn simulate(settings: &Settings) -> Result<Run, String> {
     };
     let result = simulate_jumper(&jumper, &options).map_err(|e| {
         // A huge torque fails as a step size or a state: name the node.
-        let failed = matches!(
-            e.kind,
-            SimErrorKind::Integration(_) | SimErrorKind::NonFiniteTorque(_)
-        );
-        match envelope::likely_cause(settings).filter(|_| failed) {
+        match envelope::likely_cause(settings, &e) {
             Some(cause) => format!("{e}; {cause}"),
             None => e.to_string(),
         }
@@ -218,6 +212,7 @@ fn build_run(settings: Settings, result: SimResult, elapsed: Duration) -> Run {
     }
     Run {
         stale_hold: static_hold_is_stale(&settings),
+        beyond_peak: envelope::nodes_beyond_peak(&settings),
         settings,
         t,
         q,

@@ -27,7 +27,7 @@ use serde::{Deserialize, Serialize};
 
 use super::InvalidOptimizeSetting;
 use crate::settings::{CURVES, NODES, Settings};
-use crate::simulate::Sample;
+use crate::simulate::{Sample, SimError, SimErrorKind};
 use crate::summary::Num;
 
 /// One joint's isometric torques (N m, both legs lumped) and maximum speeds
@@ -443,10 +443,17 @@ pub fn nodes_beyond_peak(settings: &Settings) -> Vec<NodeBeyondPeak> {
 /// is a strong jump, one ten times beyond is a typo.
 pub const LIKELY_CAUSE_RATIO: f64 = 10.0;
 
-/// For the message of a failed simulation: the node furthest beyond its
-/// joint's peak (by the ratio), if it asks [`LIKELY_CAUSE_RATIO`] times
-/// the peak or more.
-pub fn likely_cause(settings: &Settings) -> Option<String> {
+/// For the message of a simulation that failed in the integration (a huge
+/// torque fails as a step size or a non-finite state, far from its node):
+/// the node furthest beyond its joint's peak (by the ratio), if it asks
+/// [`LIKELY_CAUSE_RATIO`] times the peak or more.
+pub fn likely_cause(settings: &Settings, error: &SimError) -> Option<String> {
+    if !matches!(
+        error.kind,
+        SimErrorKind::Integration(_) | SimErrorKind::NonFiniteTorque(_)
+    ) {
+        return None;
+    }
     let ratio = |n: &NodeBeyondPeak| n.torque.abs() / n.peak;
     nodes_beyond_peak(settings)
         .into_iter()
@@ -501,12 +508,26 @@ mod tests {
         );
         assert_eq!(beyond[0].time, 0.5 * 7.0 / 9.0);
         assert_eq!(beyond[0].peak, knee_extension);
-        assert!(likely_cause(&s).is_none(), "1.5 times the peak is no typo");
+        let failed = SimError::new(
+            SimErrorKind::NonFiniteTorque(crate::simulate::NonFiniteTorque {
+                t: 0.1,
+                joint: "hip",
+                source: crate::simulate::TorqueSource::Actuator,
+            }),
+            0.1,
+        );
+        assert!(
+            likely_cause(&s, &failed).is_none(),
+            "1.5 times the peak is no typo"
+        );
         s.controls.hip[4] = -20.0 * hip_flexion;
         let beyond = nodes_beyond_peak(&s);
         assert_eq!(beyond[1].joint, "hip");
         assert!(beyond[1].describe().contains("in flexion"));
-        let cause = likely_cause(&s).expect("twenty times the peak");
+        let cause = likely_cause(&s, &failed).expect("twenty times the peak");
+        // A failure of the options is not the torques'.
+        let options = SimError::new(SimErrorKind::InvalidOptions("rtol".into()), 0.0);
+        assert!(likely_cause(&s, &options).is_none());
         assert!(
             cause.starts_with("likely cause: hip node 5 of 10"),
             "{cause}"
