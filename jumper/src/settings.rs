@@ -64,6 +64,7 @@ use crate::eom::{self, Model, ParamInfo, Params};
 use crate::optimize::OptimizeSettings;
 use crate::passive::{self, GroundContact, Ligaments};
 use crate::spline::{CubicSpline, SplineError};
+use model_dsl::Quantity;
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, HashMap};
 use std::fmt;
@@ -600,14 +601,13 @@ fn check_parameter(name: &str, value: f64) -> Result<(), Problem> {
     Ok(())
 }
 
-/// The largest angle a `[model]` parameter in radians may take: a full
-/// turn. No segment angle is larger, and a number beyond it is degrees
-/// typed into a table that takes radians (`phi_foot0 = 157`).
-pub const MAX_ANGLE_RAD: f64 = std::f64::consts::TAU;
+/// The largest angle a `[model]` parameter in radians may take (the model
+/// file's own limit): a full turn.
+pub use model_dsl::units::MAX_ANGLE_RAD;
 
 /// A parameter in radians ([`MAX_ANGLE_RAD`]).
 pub fn is_angle(info: &ParamInfo) -> bool {
-    info.unit == "rad"
+    Quantity::of_unit(info.unit) == Quantity::Angle
 }
 
 /// The model file's parameter of this name.
@@ -619,7 +619,10 @@ fn parameter(name: &str) -> Option<&'static ParamInfo> {
 /// matrix singular or indefinite; and gravity, which the jump height
 /// divides by (seed Eq. 4).
 pub fn must_be_positive(info: &ParamInfo) -> bool {
-    matches!(info.unit, "kg" | "kg m^2" | "m/s^2")
+    matches!(
+        Quantity::of_unit(info.unit),
+        Quantity::Mass | Quantity::Inertia | Quantity::Acceleration
+    )
 }
 
 /// Lengths whose model-file value is positive (segment lengths, mass-centre
@@ -627,7 +630,7 @@ pub fn must_be_positive(info: &ParamInfo) -> bool {
 /// Zero stays allowed (a mass centre at its joint); a length the model file
 /// gives as negative or zero (an offset) may take any sign.
 pub fn must_not_be_negative(info: &ParamInfo) -> bool {
-    info.unit == "m" && info.default > 0.0
+    Quantity::of_unit(info.unit) == Quantity::Length && info.default > 0.0
 }
 
 fn finite(key: &str, value: f64) -> Result<(), Problem> {
@@ -1319,8 +1322,6 @@ hip   = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10.5]
         fs::remove_dir_all(&dir).unwrap();
     }
 
-    /// An `[optimize]` edit leaves the motion alone, unless activation
-    /// dynamics take their generators' peaks from its envelopes.
     /// An angle in degrees typed into `[model]` is named as such, with its
     /// value in radians; the model file's own angle passes.
     #[test]
@@ -1339,6 +1340,31 @@ hip   = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10.5]
         }
     }
 
+    /// Every mass and inertia of the model file, and gravity, must stay
+    /// positive in `[model]`, whatever the spelling of its unit (the
+    /// rule reads the unit's quantity, not its text).
+    #[test]
+    fn masses_inertias_and_gravity_must_be_positive() {
+        let physical: Vec<&ParamInfo> = eom::PARAMETERS
+            .iter()
+            .filter(|p| p.name.starts_with("m_") || p.name.starts_with("i_") || p.name == "g")
+            .collect();
+        assert_eq!(physical.len(), 9, "four masses, four inertias and g");
+        for info in physical {
+            assert!(check_parameter(info.name, info.default).is_ok());
+            for bad in [0.0, -0.02] {
+                let e = check_parameter(info.name, bad).unwrap_err();
+                assert!(
+                    format!("{:?}", e.kind).contains("must be positive"),
+                    "{}",
+                    info.name
+                );
+            }
+        }
+    }
+
+    /// An `[optimize]` edit leaves the motion alone, unless activation
+    /// dynamics take their generators' peaks from its envelopes.
     #[test]
     fn same_motion_reads_the_envelopes_only_under_activation() {
         let plain = Settings::default();

@@ -230,6 +230,8 @@ pub struct Model {
     pub dimension: Dimension,
     pub parameters: Vec<Parameter>,
     pub gravity: Vec2,
+    /// Where `gravity` is given.
+    pub gravity_span: Span,
     pub bodies: Vec<Body>,
     pub joints: Vec<Joint>,
     pub actuators: Vec<Actuator>,

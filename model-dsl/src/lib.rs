@@ -38,11 +38,13 @@ pub mod ast;
 pub mod error;
 mod lexer;
 mod parser;
+pub mod units;
 mod validate;
 
 pub use ast::*;
 pub use error::{Diagnostic, ModelError};
 pub use parser::default_speed;
+pub use units::Quantity;
 
 use std::path::Path;
 

@@ -77,17 +77,41 @@ type PResult<T> = Result<T, Diag>;
 
 const ITEMS: &str = "parameter, gravity, body, joint, actuator, point or output";
 
-/// Units a model file might be written in that are not SI. A `[unit]` is
-/// for the reader and never converted, so `48.5 [cm]` would be 48.5 m.
-const NON_SI_UNITS: [&str; 13] = [
-    "cm", "mm", "km", "g", "deg", "degree", "degrees", "lb", "lbs", "in", "ft", "min", "ms",
+/// Units a model file might be written in that are not SI, with what one
+/// of each is in SI. A `[unit]` is for the reader and never converted, so
+/// `48.5 [cm]` would be 48.5 m.
+const NON_SI_UNITS: [(&str, f64, &str); 13] = [
+    ("cm", 0.01, "m"),
+    ("mm", 0.001, "m"),
+    ("km", 1000.0, "m"),
+    ("in", 0.0254, "m"),
+    ("ft", 0.3048, "m"),
+    ("g", 0.001, "kg"),
+    ("lb", 0.453_592_37, "kg"),
+    ("lbs", 0.453_592_37, "kg"),
+    ("deg", std::f64::consts::PI / 180.0, "rad"),
+    ("degree", std::f64::consts::PI / 180.0, "rad"),
+    ("degrees", std::f64::consts::PI / 180.0, "rad"),
+    ("min", 60.0, "s"),
+    ("ms", 0.001, "s"),
 ];
 
 /// The first word of `unit` that is a non-SI unit, if any (`kg m^2`: none;
-/// `g cm^2`: `g`).
-fn non_si_word(unit: &str) -> Option<&str> {
+/// `g cm^2`: `g`), with its SI factor and unit.
+fn non_si_word(unit: &str) -> Option<(&'static str, f64, &'static str)> {
     unit.split(|c: char| !c.is_ascii_alphabetic())
-        .find(|w| NON_SI_UNITS.contains(w))
+        .find_map(|w| NON_SI_UNITS.iter().find(|(n, _, _)| *n == w).copied())
+}
+
+/// How `default` in the non-SI `unit` reads in SI: the number itself when
+/// the unit is that one word (`48.5 cm is 0.485 [m]`), else one of the word.
+fn si_hint(default: f64, unit: &str, (word, factor, si): (&str, f64, &str)) -> String {
+    let number = |x: f64| {
+        let s = format!("{x:.6}");
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    };
+    let x = if unit.trim() == word { default } else { 1.0 };
+    format!("{} {word} is {} [{si}]", number(x), number(x * factor))
 }
 
 /// The words that begin an item: inside a block, one not followed by `=`
@@ -334,13 +358,15 @@ impl Parser {
                 let u = u.clone();
                 let at = self.span();
                 self.bump();
-                if let Some(word) = non_si_word(&u) {
+                if let Some(non_si) = non_si_word(&u) {
                     self.soft(
                         at,
                         format!(
-                            "unit [{u}] of parameter `{name}` is not SI (`{word}`): units are \
+                            "unit [{u}] of parameter `{name}` is not SI (`{}`): units are \
                              not converted, and every number is read in m, kg, s and rad \
-                             (48.5 cm is 0.485 [m])"
+                             ({})",
+                            non_si.0,
+                            si_hint(default, &u, non_si)
                         ),
                     );
                 }
@@ -397,6 +423,8 @@ impl Parser {
     ) -> PResult<Keys> {
         let open = self.expect(&Tok::LBrace, &format!("'{{' after {kind} name `{name}`"))?;
         let mut keys = Keys::default();
+        // Keys that an unknown key was taken to be a typo of.
+        let mut misspelt: Vec<&str> = Vec::new();
         loop {
             if self.eat(&Tok::RBrace) {
                 break;
@@ -417,10 +445,13 @@ impl Parser {
             self.expect(&Tok::Eq, &format!("'=' after key `{key}`"))?;
             let value_span = self.span();
             let Some(&key) = allowed.iter().find(|k| **k == key) else {
+                let guess = crate::validate::closest(&key, allowed.iter().copied());
+                misspelt.extend(guess);
+                let hint = guess.map_or_else(String::new, |g| format!("; did you mean `{g}`?"));
                 self.soft(
                     key_span,
                     format!(
-                        "unknown key `{key}` in {kind} `{name}` (expected {})",
+                        "unknown key `{key}` in {kind} `{name}` (expected {}){hint}",
                         one_of(allowed)
                     ),
                 );
@@ -439,8 +470,10 @@ impl Parser {
             value(self, key)?;
             keys.0.push((key, value_span));
         }
+        // A misspelt key is reported as unknown, with its name; not as
+        // missing too.
         for key in required {
-            if keys.get(key).is_none() {
+            if keys.get(key).is_none() && !misspelt.contains(key) {
                 self.soft(
                     name_span,
                     format!("{kind} `{name}` is missing required key `{key}`"),

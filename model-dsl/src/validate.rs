@@ -4,6 +4,7 @@
 use crate::ast::*;
 use crate::error::Diag;
 use crate::parser::{Item, Parsed};
+use crate::units::{MAX_ANGLE_RAD, Quantity};
 use std::collections::{HashMap, HashSet};
 
 /// Checks `p` and builds the model, or returns every problem found.
@@ -26,6 +27,11 @@ pub(crate) fn validate(p: Parsed, source: &str) -> Result<Model, Vec<Diag>> {
         source: source.to_string(),
         dimension: p.dimension,
         parameters: p.parameters,
+        // A missing gravity was reported above.
+        gravity_span: p
+            .gravity
+            .as_ref()
+            .map_or(Span { line: 1, col: 1 }, |(_, at)| *at),
         gravity: p.gravity.map(|(g, _)| g).unwrap_or_else(|| {
             // Unreachable: a missing gravity was reported above.
             [Expr::Number(0.0), Expr::Number(0.0)]
@@ -451,9 +457,26 @@ fn first_parameter<'a>(p: &'a Parsed, name: &str) -> Option<&'a Parameter> {
     p.parameters.iter().find(|x| x.name == name)
 }
 
-/// Mass and inertia must be positive, and everything else finite, at the
-/// parameter defaults. Expressions with unknown names were reported already.
+/// Mass and inertia must be positive, angles within a full turn, and
+/// everything else finite, at the parameter defaults. Expressions with
+/// unknown names were reported already.
 fn check_physical(p: &Parsed, errs: &mut Vec<Diag>) {
+    for q in &p.parameters {
+        let angle = q.unit.as_deref().map(Quantity::of_unit) == Some(Quantity::Angle);
+        if angle && q.default.abs() > MAX_ANGLE_RAD {
+            errs.push(Diag::new(
+                q.span,
+                format!(
+                    "parameter `{}` = {} rad is more than a full turn: numbers are read in \
+                     radians ({} degrees would be {:.4})",
+                    q.name,
+                    q.default,
+                    q.default,
+                    q.default.to_radians()
+                ),
+            ));
+        }
+    }
     let defaults: HashMap<&str, f64> = p
         .parameters
         .iter()
@@ -546,14 +569,23 @@ fn tree_order(bodies: &[Item<Body>], joints: &[Item<Joint>]) -> (Vec<Body>, Vec<
 /// `; did you mean `x`?` for the closest candidate within a small edit
 /// distance, or an empty string.
 pub(crate) fn suggestion<'a>(name: &str, candidates: impl Iterator<Item = &'a str>) -> String {
+    closest(name, candidates)
+        .map(|c| format!("; did you mean `{c}`?"))
+        .unwrap_or_default()
+}
+
+/// The candidate closest to `name` within a small edit distance (a typo).
+pub(crate) fn closest<'a>(
+    name: &str,
+    candidates: impl Iterator<Item = &'a str>,
+) -> Option<&'a str> {
     let limit = (name.chars().count() / 3).max(1);
     candidates
         .filter(|c| *c != name)
         .map(|c| (edit_distance(name, c), c))
         .filter(|(d, _)| *d <= limit && *d < name.chars().count())
         .min_by_key(|(d, _)| *d)
-        .map(|(_, c)| format!("; did you mean `{c}`?"))
-        .unwrap_or_default()
+        .map(|(_, c)| c)
 }
 
 /// Levenshtein distance over chars.

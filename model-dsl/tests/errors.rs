@@ -181,15 +181,32 @@ fn bad_characters_and_expressions() {
 
 // ---- blocks ----
 
+/// A misspelt key is named as what it was meant to be, and not reported
+/// as a missing key first; an unknown key that is no typo leaves the
+/// missing one reported.
 #[test]
 fn unknown_key() {
     assert_eq!(
         all(&with(&format!(
             "body a {{ mass = 1 inertia = 1 cm = (0, 0) }}\n{JA}"
         ))),
+        ["4:31: unknown key `cm` in body `a` (expected mass, inertia or com); did you mean `com`?"]
+    );
+    assert_eq!(
+        all(&with(&format!(
+            "body a {{ mass = 1 inertai = 1 com = (0, 0) }}\n{JA}"
+        ))),
+        [
+            "4:19: unknown key `inertai` in body `a` (expected mass, inertia or com); did you mean `inertia`?"
+        ]
+    );
+    assert_eq!(
+        all(&with(&format!(
+            "body a {{ mass = 1 inertia = 1 position = (0, 0) }}\n{JA}"
+        ))),
         [
             "4:6: body `a` is missing required key `com`",
-            "4:31: unknown key `cm` in body `a` (expected mass, inertia or com)",
+            "4:31: unknown key `position` in body `a` (expected mass, inertia or com)",
         ]
     );
 }
@@ -470,6 +487,14 @@ fn a_unit_that_is_not_si_is_an_error() {
     );
     let inertia = format!("{HEAD}parameter i = 1 [g cm^2]\n{A}{JA}");
     assert!(all(&inertia)[0].contains("(`g`)"));
+    assert!(all(&inertia)[0].ends_with("(1 g is 0.001 [kg])"));
+    // The hint converts the number itself when it can: 157 degrees is not 48.5 cm.
+    let angle = format!("{HEAD}parameter phi = 157 [deg]\n{A}{JA}");
+    assert!(
+        all(&angle)[0].ends_with("(157 deg is 2.740167 [rad])"),
+        "{:?}",
+        all(&angle)
+    );
     let si = format!("{HEAD}parameter i = 1 [kg m^2]\nparameter w = 2 [rad/s]\n{A}{JA}");
     assert!(parse(&si, "t.model").is_ok());
 }
@@ -622,4 +647,21 @@ fn too_deep_nesting() {
         first(&deep),
         "t.model:2:76: error: expression nested too deeply (more than 64 levels)"
     );
+}
+
+/// An angle beyond a full turn is degrees typed where radians belong,
+/// however its unit is spelt; one within a turn, of either sign, is fine.
+#[test]
+fn an_angle_beyond_a_full_turn_is_an_error() {
+    for unit in ["rad", "radians"] {
+        let src = format!("{HEAD}parameter phi = 157 [{unit}]\n{A}{JA}");
+        assert_eq!(
+            all(&src),
+            [
+                "4:11: parameter `phi` = 157 rad is more than a full turn: numbers are read in radians (157 degrees would be 2.7402)"
+            ]
+        );
+    }
+    let within = format!("{HEAD}parameter phi = -6.2 [rad]\nparameter w = 157 [rad/s]\n{A}{JA}");
+    assert!(parse(&within, "t.model").is_ok());
 }
