@@ -14,6 +14,8 @@ const LAB: codegen::Requirements = codegen::Requirements {
     // these points by position.
     points: &["toe", "ankle", "knee", "hip", "heel", "head"],
     all_outputs: true,
+    // The ground reaction, body weight and jump height read `g`.
+    gravity_down: Some("g"),
     see: "README.md, \"Changing the model\"",
 };
 

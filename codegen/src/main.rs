@@ -2,6 +2,7 @@
 //! writes the generated Rust source for reading, and prints its operation
 //! counts and the derivation time.
 
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -58,20 +59,29 @@ fn main() -> ExitCode {
         return ExitCode::FAILURE;
     }
     let r = &generated.report;
-    println!("model {} ({})", model.name, model_path.display());
-    println!("wrote {}", out.display());
-    println!(
-        "derivation {:.3} ms, emission and formatting {:.3} ms",
+    let mut report = format!(
+        "model {} ({})\nwrote {}\nderivation {:.3} ms, emission and formatting {:.3} ms\n\
+         M, c and g together (eom): {}\nconstants computed once per parameter set: {} slots, {}\n",
+        model.name,
+        model_path.display(),
+        out.display(),
         generated.derivation_time.as_secs_f64() * 1e3,
-        generated.emission_time.as_secs_f64() * 1e3
-    );
-    println!("M, c and g together (eom): {}", r.eom);
-    println!(
-        "constants computed once per parameter set: {} slots, {}",
-        r.constant_slots, r.constants
+        generated.emission_time.as_secs_f64() * 1e3,
+        r.eom,
+        r.constant_slots,
+        r.constants
     );
     for (name, ops) in &r.functions {
-        println!("  {name:<14} {ops}");
+        report.push_str(&format!("  {name:<14} {ops}\n"));
+    }
+    // `codegen ... | head` closes the pipe early: not an error of ours
+    // (`println!` would panic on it).
+    match std::io::stdout().write_all(report.as_bytes()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
+            eprintln!("error: cannot print the report: {e}");
+            return ExitCode::FAILURE;
+        }
+        _ => {}
     }
     ExitCode::SUCCESS
 }

@@ -9,7 +9,7 @@
 //! Checking the program's requirements in the build script, before
 //! generating, turns both into one message at the model file's line.
 
-use model_dsl::{Model, Positive, Span};
+use model_dsl::{Expr, Model, Positive, Span};
 
 /// The structure a program needs: checked by [`check`].
 #[derive(Debug, Clone, Copy)]
@@ -25,6 +25,10 @@ pub struct Requirements<'a> {
     pub points: &'a [&'a str],
     /// Every `output` ([`model_dsl::Outputs::NAMES`]).
     pub all_outputs: bool,
+    /// Gravity straight down, `gravity = (0, -g)`, its magnitude the
+    /// parameter of this name with a positive default: the program reads
+    /// the parameter itself (the body weight, the ground reaction).
+    pub gravity_down: Option<&'a str>,
     /// Where to read about changing the structure (a file of the program).
     pub see: &'a str,
 }
@@ -122,6 +126,34 @@ pub fn check(model: &Model, req: &Requirements) -> Result<(), String> {
         ));
     }
 
+    if let Some(g) = req.gravity_down {
+        let straight_down = match &model.gravity {
+            [Expr::Number(x), Expr::Neg(y)] if *x == 0.0 => {
+                matches!(&**y, Expr::Name(n, _) if n == g)
+            }
+            _ => false,
+        };
+        let magnitude = model.parameter_default(g);
+        if !straight_down || !magnitude.is_some_and(|x| x > 0.0) {
+            let found = match magnitude {
+                None => format!("no parameter `{g}`"),
+                Some(x) if straight_down => format!("`{g}` = {x}"),
+                Some(_) => "another gravity".to_string(),
+            };
+            errors.push(format!(
+                "{}: error: {}",
+                at(model.gravity_span),
+                needs(
+                    &format!(
+                        "`gravity = (0, -{g})` with a parameter `{g}` > 0 (it reads `{g}` for \
+                         the body weight and the ground reaction)"
+                    ),
+                    &found
+                )
+            ));
+        }
+    }
+
     if errors.is_empty() {
         Ok(())
     } else {
@@ -158,13 +190,14 @@ mod tests {
         actuated_in_extension: true,
         points: &["toe", "heel"],
         all_outputs: true,
+        gravity_down: Some("g"),
         see: "ARCHITECTURE.md",
     };
 
     /// A two-joint model whose items can be edited one at a time.
     fn model(extra: &str, points: &str, output: &str) -> Result<(), String> {
         let text = format!(
-            "model two\nplanar\ngravity = (0, -9.81)\n\
+            "model two\nplanar\nparameter g = 9.81 [m/s^2]\ngravity = (0, -g)\n\
              body foot {{ mass = 1 inertia = 0.1 com = (0.1, 0) }}\n\
              body shank {{ mass = 1 inertia = 0.1 com = (0.2, 0) }}\n\
              joint toe {{ parent = ground child = foot coordinate = q1 sign = +1 }}\n\
@@ -206,14 +239,14 @@ mod tests {
         );
         let e = model(&flexion, POINTS, ALL).unwrap_err();
         assert!(
-            e.starts_with("two.model:9:") && e.contains("`a` is positive in flexion"),
+            e.starts_with("two.model:10:") && e.contains("`a` is positive in flexion"),
             "{e}"
         );
         let swapped = "point heel { body = foot at = (-0.05, 0) }\n\
                        point toe { body = foot at = (0, 0) }";
         let e = model(ACTUATORS, swapped, ALL).unwrap_err();
         assert!(
-            e.starts_with("two.model:10:") && e.contains("this model has heel, toe"),
+            e.starts_with("two.model:11:") && e.contains("this model has heel, toe"),
             "{e}"
         );
         let e = model(ACTUATORS, POINTS, "com, points").unwrap_err();
@@ -223,11 +256,52 @@ mod tests {
         );
     }
 
+    /// The program reads `g` as the magnitude of a gravity straight down:
+    /// a literal, another name, another direction or a `g` that is not
+    /// positive would leave its body weight and the equations apart.
+    #[test]
+    fn gravity_must_be_straight_down_by_its_parameter() {
+        let with_gravity = |params: &str, gravity: &str| {
+            let text = format!(
+                "model two\nplanar\n{params}\ngravity = {gravity}\n\
+                 body foot {{ mass = 1 inertia = 0.1 com = (0.1, 0) }}\n\
+                 body shank {{ mass = 1 inertia = 0.1 com = (0.2, 0) }}\n\
+                 joint toe {{ parent = ground child = foot coordinate = q1 sign = +1 }}\n\
+                 joint ankle {{ parent = foot child = shank at = (0.2, 0) coordinate = q2 sign = +1 }}\n\
+                 {ACTUATORS}\n{POINTS}\noutput {ALL}\n"
+            );
+            let m = model_dsl::parse(&text, "two.model").expect("a valid model");
+            check(&m, &LAB)
+        };
+        let g = "parameter g = 9.81 [m/s^2]";
+        assert_eq!(with_gravity(g, "(0, -g)"), Ok(()));
+        for (params, gravity, found) in [
+            (g, "(0, -9.81)", "another gravity"),
+            (
+                "parameter g_earth = 9.81",
+                "(0, -g_earth)",
+                "no parameter `g`",
+            ),
+            (g, "(0, g)", "another gravity"),
+            (g, "(0.1, -g)", "another gravity"),
+            ("parameter g = -9.81", "(0, -g)", "`g` = -9.81"),
+            ("parameter g = 0", "(0, -g)", "`g` = 0"),
+        ] {
+            let e = with_gravity(params, gravity).unwrap_err();
+            assert!(
+                e.starts_with("two.model:4:")
+                    && e.contains("`gravity = (0, -g)` with a parameter `g` > 0")
+                    && e.contains(&format!("this model has {found}")),
+                "{params} / {gravity}: {e}"
+            );
+        }
+    }
+
     #[test]
     fn a_joint_more_or_less_is_named_at_the_joint() {
         let text = |joints: &str| {
             format!(
-                "model j\nplanar\ngravity = (0, -9.81)\n\
+                "model j\nplanar\nparameter g = 9.81 [m/s^2]\ngravity = (0, -g)\n\
                  body foot {{ mass = 1 inertia = 0.1 com = (0.1, 0) }}\n\
                  body shank {{ mass = 1 inertia = 0.1 com = (0.2, 0) }}\n\
                  body thigh {{ mass = 1 inertia = 0.1 com = (0.2, 0) }}\n{joints}\n\
@@ -239,7 +313,7 @@ mod tests {
                      joint knee { parent = shank child = thigh coordinate = q3 sign = +1 }";
         let m = model_dsl::parse(&text(three), "j.model").unwrap();
         let e = check(&m, &LAB).unwrap_err();
-        assert!(e.starts_with("j.model:9:"), "at the knee joint: {e}");
+        assert!(e.starts_with("j.model:10:"), "at the knee joint: {e}");
         assert!(
             e.contains("the joints toe, ankle in this order; this model has toe, ankle, knee"),
             "{e}"
