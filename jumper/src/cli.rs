@@ -365,7 +365,11 @@ pub fn run_simulate(args: &SimulateArgs) -> ExitCode {
     // A warning, not a clamp: the jump is simulated with the torques as given.
     let excursions = envelope::check(&settings, &result.samples);
     let beyond = envelope::nodes_beyond_peak(&settings);
-    let warnings = jump_warnings(&result.summary, &excursions, &beyond);
+    let mut warnings = jump_warnings(&result.summary, &excursions, &beyond);
+    // First: the likely cause of the warnings after it.
+    if statics::static_hold_is_stale(&settings) {
+        warnings.insert(0, stale_hold_warning(&args.settings));
+    }
     let verdict = Verdict::of(&result.summary, &excursions, &beyond, error.is_some());
     let error_text = error
         .as_ref()
@@ -428,6 +432,18 @@ fn jump_warnings(
     w.extend(excursions.iter().map(Excursion::describe));
     w.extend(beyond.iter().map(NodeBeyondPeak::describe));
     w
+}
+
+/// The warning for a file whose constant curves hold another pose, body or
+/// passive selection ([`statics::static_hold_is_stale`]): typically an
+/// edited model file.
+fn stale_hold_warning(path: &Path) -> String {
+    format!(
+        "every curve is a constant torque, but not the one that holds this pose with this \
+         body and these passive torques, so the jumper does not start at rest (was the model \
+         file or [model] changed?); `jumper init --settings {0} -o {0}` sets the static torques",
+        path.display()
+    )
 }
 
 /// A failed simulation's message, with the node that likely caused it

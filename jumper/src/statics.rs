@@ -104,6 +104,29 @@ pub fn initialize(model: &Model, settings: &Settings) -> Result<Settings, Static
     })
 }
 
+/// Whether the curves are a static hold (every curve constant, as
+/// Initialize writes them) of something other than these settings: after a
+/// change of pose, passive torques or body (the model file or `[model]`)
+/// the jumper no longer starts at rest, and Initialize (`jumper init
+/// --settings FILE`) would fix it. Within [`STALE_HOLD_NM`], so a file
+/// whose static torques are rounded to 0.1 N m still counts as holding.
+pub fn static_hold_is_stale(settings: &Settings) -> bool {
+    let curves = settings.controls.curves();
+    if !curves.iter().all(|c| c.iter().all(|&v| v == c[0])) {
+        return false;
+    }
+    initialize(&settings.model(), settings).is_ok_and(|s| {
+        s.controls
+            .curves()
+            .iter()
+            .zip(curves)
+            .any(|(held, now)| (held[0] - now[0]).abs() > STALE_HOLD_NM)
+    })
+}
+
+/// Tolerance of [`static_hold_is_stale`], N m.
+pub const STALE_HOLD_NM: f64 = 0.05;
+
 /// A statically initialized settings file for a pose (degrees) and the
 /// passive switches, with the lab's 0.5 s duration, the reference passive
 /// constants and the model file's parameters: what `jumper init` writes

@@ -55,6 +55,32 @@ fn init_writes_a_file_that_round_trips_and_stays_still() {
     assert_eq!(v["verdict"], "no_take_off", "{v}");
 }
 
+/// A static hold of another body (the model edited after `init`) is named
+/// first among the warnings, with the command that mends it; after that
+/// command the jumper holds still and the warning is gone.
+#[test]
+fn a_hold_of_another_body_is_named_with_its_mend() {
+    let dir = scratch("stale-hold");
+    let path = dir.join("held.toml");
+    let p = path.to_str().unwrap();
+    run_ok(["init", "-o", p]);
+    let stale = |v: &serde_json::Value| {
+        v["warnings"][0].as_str().is_some_and(|w| {
+            w.contains("does not start at rest") && w.contains("jumper init --settings")
+        })
+    };
+    let v = json(&run_ok(["simulate", "--json", "--settings", p]));
+    assert!(!stale(&v), "a fresh hold: {v}");
+    let text = std::fs::read_to_string(&path).unwrap() + "\n[model]\nm_trunk = 60.0\n";
+    std::fs::write(&path, text).unwrap();
+    let v = json(&run(["simulate", "--json", "--settings", p]));
+    assert!(stale(&v), "{}", v["warnings"]);
+    run_ok(["init", "--settings", p, "-o", p]);
+    let v = json(&run_ok(["simulate", "--json", "--settings", p]));
+    assert!(!stale(&v), "{}", v["warnings"]);
+    assert_eq!(v["verdict"], "no_take_off", "held still again: {v}");
+}
+
 /// `init --settings FILE -o FILE` re-initializes a file in place after a
 /// model edit: its tables and comments stay, its nodes hold the new body
 /// still (the final normal force is the new weight).

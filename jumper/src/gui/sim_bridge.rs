@@ -13,6 +13,7 @@ use crate::eom;
 use crate::optimize::envelope::{self, Excursion};
 use crate::settings::Settings;
 use crate::simulate::{Jumper, SimOptions, SimResult, simulate_jumper};
+use crate::statics;
 
 pub use crate::summary::NEAR_ZERO_FRACTION;
 
@@ -83,7 +84,7 @@ pub struct Run {
     pub plots: PlotData,
     /// Wall time of the simulation call.
     pub elapsed: Duration,
-    /// [`static_hold_is_stale`] of the settings, once per simulation rather
+    /// [`statics::static_hold_is_stale`] of the settings, once per simulation rather
     /// than in every frame.
     pub stale_hold: bool,
 }
@@ -106,30 +107,8 @@ impl Run {
 /// The settings with every node set to the static torques of its pose and
 /// passive selection (the Initialize button), for their model.
 pub fn initialize(settings: &Settings) -> Result<Settings, String> {
-    crate::statics::initialize(&settings.model(), settings).map_err(|e| e.to_string())
+    statics::initialize(&settings.model(), settings).map_err(|e| e.to_string())
 }
-
-/// Whether the curves are a static hold (every curve constant, as
-/// Initialize writes them) of something other than these settings: after a
-/// change of pose, passive torques or body the jumper no longer starts at
-/// rest, and Initialize would fix it. Within `STALE_HOLD_NM`, so a file
-/// whose static torques are rounded to 0.1 N m still counts as holding.
-pub fn static_hold_is_stale(settings: &Settings) -> bool {
-    let curves = settings.controls.curves();
-    if !curves.iter().all(|c| c.iter().all(|&v| v == c[0])) {
-        return false;
-    }
-    initialize(settings).is_ok_and(|s| {
-        s.controls
-            .curves()
-            .iter()
-            .zip(curves)
-            .any(|(held, now)| (held[0] - now[0]).abs() > STALE_HOLD_NM)
-    })
-}
-
-/// Tolerance of [`static_hold_is_stale`], N m.
-const STALE_HOLD_NM: f64 = 0.05;
 
 /// Simulates `settings` (with their model) and builds the plot data.
 pub fn simulate(settings: &Settings) -> Result<Run, String> {
@@ -211,7 +190,7 @@ fn build_run(settings: Settings, result: SimResult, elapsed: Duration) -> Run {
         com.push(s.com);
     }
     Run {
-        stale_hold: static_hold_is_stale(&settings),
+        stale_hold: statics::static_hold_is_stale(&settings),
         beyond_peak: envelope::nodes_beyond_peak(&settings),
         settings,
         t,
