@@ -193,17 +193,7 @@ fn path_response(
     model: &Model,
     path: &Path,
 ) -> Option<Response> {
-    let tf = settings.controls.duration;
-    let quintics = Quintics::new(model, path, settings.pose.q0(), tf)?;
-    let passive = settings.passive.model();
-    let checks = summary::limit_checks(&passive);
-    let mut rows = Rows::new(&problem.config, &checks).with_window(PATH_WINDOW);
-    for k in 0..GRID {
-        let t = tf * k as f64 / (GRID - 1) as f64;
-        let state = quintics.state(t);
-        let (torque, force) = inverse_dynamics(model, &passive, &state);
-        rows.sample(t, &state.q.into(), &state.u.into(), &torque.into(), force);
-    }
+    let (constraints, _, _) = path_rows(settings, problem, model, path)?;
     let qf = Joints::from(path.q_final);
     let uf = Joints::from(path.u_final);
     let terms = model.state_terms(&qf, &uf);
@@ -216,8 +206,30 @@ fn path_response(
     }
     Some(Response {
         objective: -height / HEIGHT_SCALE,
-        constraints: rows.values,
+        constraints,
     })
+}
+
+/// The path problem's rows on its grid (the node problem's families), with
+/// their groups and near-duplicate keys.
+fn path_rows(
+    settings: &Settings,
+    problem: &Problem,
+    model: &Model,
+    path: &Path,
+) -> Option<(Vec<f64>, Vec<usize>, Vec<usize>)> {
+    let tf = settings.controls.duration;
+    let quintics = Quintics::new(model, path, settings.pose.q0(), tf)?;
+    let passive = settings.passive.model();
+    let checks = summary::limit_checks(&passive);
+    let mut rows = Rows::new(&problem.config, &checks).with_window(PATH_WINDOW);
+    for k in 0..GRID {
+        let t = tf * k as f64 / (GRID - 1) as f64;
+        let state = quintics.state(t);
+        let (torque, force) = inverse_dynamics(model, &passive, &state);
+        rows.sample(t, &state.q.into(), &state.u.into(), &torque.into(), force);
+    }
+    Some((rows.values, rows.groups, rows.keys))
 }
 
 /// The guess's starting paths: the push-off starting at different times
@@ -326,18 +338,7 @@ fn probe_groups(
     model: &Model,
     path: &Path,
 ) -> Option<(Vec<usize>, Vec<usize>)> {
-    let tf = settings.controls.duration;
-    let quintics = Quintics::new(model, path, settings.pose.q0(), tf)?;
-    let passive = settings.passive.model();
-    let checks = summary::limit_checks(&passive);
-    let mut rows = Rows::new(&problem.config, &checks).with_window(PATH_WINDOW);
-    for k in 0..GRID {
-        let t = tf * k as f64 / (GRID - 1) as f64;
-        let state = quintics.state(t);
-        let (torque, force) = inverse_dynamics(model, &passive, &state);
-        rows.sample(t, &state.q.into(), &state.u.into(), &torque.into(), force);
-    }
-    Some((rows.groups, rows.keys))
+    path_rows(settings, problem, model, path).map(|(_, groups, keys)| (groups, keys))
 }
 
 /// `settings` with every node set to the path's torque at its time (free
