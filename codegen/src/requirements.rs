@@ -120,7 +120,7 @@ pub fn check(model: &Model, req: &Requirements) -> Result<(), String> {
     if req.all_outputs && !missing.is_empty() {
         errors.push(format!(
             "{}: error: {} needs every output: add {} to the `output` line",
-            whole(),
+            model.output_span.map_or_else(whole, at),
             req.program,
             list(&missing)
         ));
@@ -251,8 +251,9 @@ mod tests {
         );
         let e = model(ACTUATORS, POINTS, "com, points").unwrap_err();
         assert!(
-            e.contains("add com_velocity, com_jacobian, com_jdot_u, body_states"),
-            "{e}"
+            e.starts_with("two.model:13:1:")
+                && e.contains("add com_velocity, com_jacobian, com_jdot_u, body_states"),
+            "at the output line: {e}"
         );
     }
 

@@ -237,6 +237,8 @@ pub struct Model {
     pub actuators: Vec<Actuator>,
     pub points: Vec<Point>,
     pub outputs: Outputs,
+    /// Where the first `output` item is, if there is one.
+    pub output_span: Option<Span>,
 }
 
 impl Model {

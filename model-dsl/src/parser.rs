@@ -51,6 +51,8 @@ pub(crate) struct Parsed {
     pub actuators: Vec<Item<Actuator>>,
     pub points: Vec<Item<Point>>,
     pub outputs: Outputs,
+    /// Where the first `output` item is.
+    pub output_span: Option<Span>,
     /// Whether the joint's `speed` was derived from its coordinate name.
     pub derived_speed: Vec<bool>,
 }
@@ -301,6 +303,7 @@ impl Parser {
                     m.points.push(p);
                 }
                 "output" => {
+                    m.output_span.get_or_insert(self.span());
                     self.bump();
                     self.outputs(&mut m.outputs)?;
                 }
@@ -686,11 +689,17 @@ impl Parser {
 
     /// `(EXPR, EXPR)`; `what` names the value for messages.
     fn vec2(&mut self, what: &str) -> PResult<Vec2> {
-        self.expect(&Tok::LParen, &format!("'(' to start {what} (x, y)"))?;
+        let open = self.expect(&Tok::LParen, &format!("'(' to start {what} (x, y)"))?;
         let x = self.expr()?;
         self.expect(&Tok::Comma, &format!("',' between the x and y of {what}"))?;
         let y = self.expr()?;
-        self.expect(&Tok::RParen, &format!("')' to close {what} (x, y)"))?;
+        self.expect(
+            &Tok::RParen,
+            &format!(
+                "')' to close {what} (x, y) (opened at {}:{})",
+                open.line, open.col
+            ),
+        )?;
         Ok([x, y])
     }
 
@@ -787,7 +796,10 @@ impl Parser {
             Tok::LParen => {
                 self.bump();
                 let e = self.expr()?;
-                self.expect(&Tok::RParen, "')' to close '('")?;
+                self.expect(
+                    &Tok::RParen,
+                    &format!("')' to close the '(' at {}:{}", span.line, span.col),
+                )?;
                 Ok(e)
             }
             // `name =` starts the next block entry: the value is incomplete.

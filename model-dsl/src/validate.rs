@@ -41,6 +41,7 @@ pub(crate) fn validate(p: Parsed, source: &str) -> Result<Model, Vec<Diag>> {
         actuators: p.actuators.into_iter().map(|a| a.value).collect(),
         points: p.points.into_iter().map(|a| a.value).collect(),
         outputs: p.outputs,
+        output_span: p.output_span,
     })
 }
 

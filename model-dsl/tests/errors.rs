@@ -126,7 +126,7 @@ fn unknown_item() {
 fn unclosed_things() {
     assert_eq!(
         first(&with("body a { mass = 1 inertia = 1 com = (0, 0 }\n")),
-        "t.model:4:43: error: expected ')' to close `com` of body `a` (x, y), found '}'"
+        "t.model:4:43: error: expected ')' to close `com` of body `a` (x, y) (opened at 4:37), found '}'"
     );
     assert_eq!(
         first(&with("body a { mass = 1 inertia = 1 com = (0, 0)\n")),
@@ -634,7 +634,7 @@ fn function_and_power_syntax() {
     );
     assert_eq!(
         first(&body("(g")),
-        "t.model:4:20: error: expected ')' to close '(', found name `inertia`"
+        "t.model:4:20: error: expected ')' to close the '(' at 4:17, found name `inertia`"
     );
     let m = parse(&body("(g/9.81)^2 * sqrt(4) - -1"), "t.model").unwrap();
     assert_eq!(m.eval_default(&m.bodies[0].mass), Some(3.0));
@@ -664,4 +664,21 @@ fn an_angle_beyond_a_full_turn_is_an_error() {
     }
     let within = format!("{HEAD}parameter phi = -6.2 [rad]\nparameter w = 157 [rad/s]\n{A}{JA}");
     assert!(parse(&within, "t.model").is_ok());
+}
+
+/// A missing `)` is named with the `(` it should close: the error itself
+/// is at the next token, often on the next line.
+#[test]
+fn an_unclosed_parenthesis_names_where_it_opened() {
+    let src = format!("{HEAD}body a {{ mass = 1 inertia = 1 com = (0.1, 0\n}}\n{JA}");
+    assert_eq!(
+        first(&src),
+        "t.model:5:1: error: expected ')' to close `com` of body `a` (x, y) (opened at 4:37), found '}'"
+    );
+    let src = format!("{HEAD}body a {{ mass = (1 + 2 inertia = 1 com = (0, 0) }}\n{JA}");
+    assert!(
+        first(&src).contains("')' to close the '(' at 4:17"),
+        "{}",
+        first(&src)
+    );
 }
