@@ -565,12 +565,14 @@ fn check_parameter(name: &str, value: f64) -> Result<(), Problem> {
     let key = format!("model.{name}");
     let Some(info) = parameter(name) else {
         let names: Vec<&str> = eom::PARAMETERS.iter().map(|p| p.name).collect();
+        let hint = model_dsl::closest(name, names.iter().copied())
+            .map_or_else(String::new, |c| format!("did you mean `{c}`? "));
         return Err(Problem::new(
             &key,
             SettingsErrorKind::UnknownKey {
                 key: key.clone(),
                 message: format!(
-                    "not a parameter of the model file; expected one of {}",
+                    "not a parameter of the model file; {hint}expected one of {}",
                     names.join(", ")
                 ),
             },
@@ -587,6 +589,19 @@ fn check_parameter(name: &str, value: f64) -> Result<(), Problem> {
             "must not be negative (a length or distance along a segment)",
         ));
     }
+    if must_not_be_negative(info) && value > MAX_LENGTH_RATIO * info.default {
+        return Err(invalid_constant(
+            "model",
+            name,
+            &format!(
+                "is {:.0} times the model file's {} m: [model] lengths are in metres \
+                 ({value} cm would be {})",
+                value / info.default,
+                info.default,
+                value / 100.0
+            ),
+        ));
+    }
     if is_angle(info) && value.abs() > MAX_ANGLE_RAD {
         return Err(invalid_constant(
             "model",
@@ -600,6 +615,11 @@ fn check_parameter(name: &str, value: f64) -> Result<(), Problem> {
     }
     Ok(())
 }
+
+/// How many times its model-file value a `[model]` length may be: no body
+/// is ten times the lab's, and a length beyond is centimetres typed into a
+/// table that takes metres (`l_shank = 43`).
+pub const MAX_LENGTH_RATIO: f64 = 10.0;
 
 /// The largest angle a `[model]` parameter in radians may take (the model
 /// file's own limit): a full turn.
@@ -1361,6 +1381,23 @@ hip   = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10.5]
                 );
             }
         }
+    }
+
+    /// A length in centimetres typed into `[model]` (which takes metres) is
+    /// named as such; a taller body within reason is not; a misspelt
+    /// parameter gets its likely name.
+    #[test]
+    fn model_slips_are_named() {
+        let e = check_parameter("l_shank", 43.0).unwrap_err();
+        let text = format!("{:?}", e.kind);
+        assert!(
+            text.contains("lengths are in metres (43 cm would be 0.43)"),
+            "{text}"
+        );
+        assert!(check_parameter("l_shank", 0.6).is_ok());
+        let e = check_parameter("m_trnk", 65.0).unwrap_err();
+        let text = format!("{:?}", e.kind);
+        assert!(text.contains("did you mean `m_trunk`?"), "{text}");
     }
 
     /// An `[optimize]` edit leaves the motion alone, unless activation

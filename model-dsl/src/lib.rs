@@ -45,6 +45,7 @@ pub use ast::*;
 pub use error::{Diagnostic, ModelError};
 pub use parser::default_speed;
 pub use units::Quantity;
+pub use validate::closest;
 
 use std::path::Path;
 

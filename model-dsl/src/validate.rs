@@ -575,11 +575,10 @@ pub(crate) fn suggestion<'a>(name: &str, candidates: impl Iterator<Item = &'a st
         .unwrap_or_default()
 }
 
-/// The candidate closest to `name` within a small edit distance (a typo).
-pub(crate) fn closest<'a>(
-    name: &str,
-    candidates: impl Iterator<Item = &'a str>,
-) -> Option<&'a str> {
+/// The candidate closest to `name` within a small edit distance (a typo):
+/// what "did you mean" offers, for a model's names and for the tables
+/// that name them (a settings file's `[model]`).
+pub fn closest<'a>(name: &str, candidates: impl Iterator<Item = &'a str>) -> Option<&'a str> {
     let limit = (name.chars().count() / 3).max(1);
     candidates
         .filter(|c| *c != name)

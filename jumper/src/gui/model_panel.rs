@@ -11,7 +11,9 @@ use eframe::egui::{self, DragValue, RichText};
 
 use super::app::JumperApp;
 use crate::eom::{self, ParamInfo};
-use crate::settings::{MAX_ANGLE_RAD, is_angle, must_be_positive, must_not_be_negative};
+use crate::settings::{
+    MAX_ANGLE_RAD, MAX_LENGTH_RATIO, is_angle, must_be_positive, must_not_be_negative,
+};
 
 /// Smallest value of a mass, an inertia or `g` (the settings check asks for
 /// them to be positive; zero makes the mass matrix singular).
@@ -161,8 +163,9 @@ impl JumperApp {
 }
 
 /// A drag field scaled to the parameter: a step of about 0.2 % of its
-/// model-file value, masses, inertias and `g` kept positive, and angles
-/// within a full turn.
+/// model-file value, masses, inertias and `g` kept positive, segment
+/// lengths between zero and ten times the model file's, and angles within
+/// a full turn.
 fn drag_value<'a>(info: &ParamInfo, value: &'a mut f64) -> DragValue<'a> {
     let speed = info.default.abs().max(0.01) * 2e-3;
     // An out-of-range value from a file stays as it is until edited.
@@ -173,7 +176,7 @@ fn drag_value<'a>(info: &ParamInfo, value: &'a mut f64) -> DragValue<'a> {
     if must_be_positive(info) {
         field.range(MIN_POSITIVE..=f64::INFINITY)
     } else if must_not_be_negative(info) {
-        field.range(0.0..=f64::INFINITY)
+        field.range(0.0..=MAX_LENGTH_RATIO * info.default)
     } else if is_angle(info) {
         field.range(-MAX_ANGLE_RAD..=MAX_ANGLE_RAD)
     } else {
