@@ -67,7 +67,7 @@ use nalgebra::{DefaultAllocator, Dim, OMatrix, OVector, U1};
 
 use crate::common::{finite_difference_jacobian, initial_step};
 use crate::error::FailureKind;
-use crate::options::{Atol, Options};
+use crate::options::Options;
 use crate::problem::OdeProblem;
 use crate::solution::DenseSegment;
 use crate::stats::Stats;
@@ -642,7 +642,7 @@ where
         options: &Options,
         config: BdfConfig,
     ) -> Result<Self, FailureKind> {
-        validate(&y0, t0, t_end, options, &config)?;
+        validate(problem.dim(), &y0, t0, t_end, options, &config)?;
         let (nrows, _) = y0.shape_generic();
         let zeros = || OVector::<f64, D>::zeros_generic(nrows, U1);
         let mut atol = zeros();
@@ -1146,7 +1146,11 @@ fn ipow(x: f64, n: usize) -> f64 {
     p
 }
 
+/// The checks every method makes ([`crate::ivp::check_inputs`]: the span,
+/// `y0` and its dimension, the tolerances, `h0`, `h_max`, `max_steps`),
+/// then the BDF's own configuration.
 fn validate<D: Dim>(
+    dim: D,
     y0: &OVector<f64, D>,
     t0: f64,
     t_end: f64,
@@ -1156,37 +1160,7 @@ fn validate<D: Dim>(
 where
     DefaultAllocator: Allocator<D>,
 {
-    if !(t0.is_finite() && t_end.is_finite()) || t0 == t_end {
-        return Err(FailureKind::InvalidInput(
-            "the span must be finite and non-empty",
-        ));
-    }
-    if !all_finite(y0) {
-        return Err(FailureKind::InvalidInput("y0 is not finite"));
-    }
-    if !(options.rtol.is_finite() && options.rtol >= 0.0) {
-        return Err(FailureKind::InvalidInput("rtol must be finite and >= 0"));
-    }
-    match &options.atol {
-        Atol::Scalar(a) if !(a.is_finite() && *a >= 0.0) => {
-            return Err(FailureKind::InvalidInput("atol must be finite and >= 0"));
-        }
-        Atol::Vector(v)
-            if v.len() != y0.len() || v.iter().any(|a| !(a.is_finite() && *a >= 0.0)) =>
-        {
-            return Err(FailureKind::InvalidInput(
-                "atol needs one finite value >= 0 per component",
-            ));
-        }
-        _ => {}
-    }
-    if matches!(options.h0, Some(h) if !(h.is_finite() && h != 0.0))
-        || matches!(options.h_max, Some(h) if !(h.is_finite() && h > 0.0))
-    {
-        return Err(FailureKind::InvalidInput(
-            "h0 and h_max must be finite and positive",
-        ));
-    }
+    crate::ivp::check_inputs(dim, t0, y0, t_end, options)?;
     if !(1..=MAX_ORDER).contains(&config.max_order)
         || matches!(config.fixed_order, Some(k) if !(1..=MAX_ORDER).contains(&k))
     {
@@ -1209,7 +1183,10 @@ where
 {
     fn step<P: OdeProblem<D>>(&mut self, problem: &mut P) -> Result<(), FailureKind> {
         if self.t == self.t_end {
-            return Ok(());
+            // As Radau5 and DoPri5: a caller stepping on has lost count.
+            return Err(FailureKind::InvalidInput(
+                "step called after reaching t_end",
+            ));
         }
         let t = self.t;
         let min_h = min_step(t);
@@ -1224,6 +1201,10 @@ where
         let fixed_step = self.settings.fixed_step.is_some();
         let mut newton_failures = 0;
         let mut error_failures = 0;
+        // Whether an attempt of this step met a non-finite f: a step that
+        // then shrinks to nothing stopped on the right-hand side, not on
+        // the step size (as Radau5 reports it).
+        let mut met_non_finite = false;
 
         let (t_new, newton_iterations, error_squared) = loop {
             if self.stats.steps() >= self.max_steps {
@@ -1232,7 +1213,11 @@ where
                 });
             }
             if self.h_abs < min_h {
-                return Err(FailureKind::StepSizeTooSmall { h: self.h_abs });
+                return Err(if met_non_finite {
+                    FailureKind::NonFinite
+                } else {
+                    FailureKind::StepSizeTooSmall { h: self.h_abs }
+                });
             }
             let mut t_new = t + self.direction * self.h_abs;
             if self.direction * (t_new - self.t_end) >= 0.0 {
@@ -1255,6 +1240,7 @@ where
             let newton = if all_finite(&self.f_predict) {
                 self.newton_with_refresh(problem, t_new, c)
             } else {
+                met_non_finite = true;
                 Newton::Failed
             };
             let iterations = match newton {
@@ -1264,7 +1250,11 @@ where
                     self.newton_rejections += 1;
                     newton_failures += 1;
                     if newton_failures >= self.settings.max_newton_failures {
-                        return Err(FailureKind::NewtonFailure);
+                        return Err(if met_non_finite {
+                            FailureKind::NonFinite
+                        } else {
+                            FailureKind::NewtonFailure
+                        });
                     }
                     if fixed_step {
                         return Err(FailureKind::NewtonFailure);

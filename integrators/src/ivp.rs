@@ -38,6 +38,12 @@ pub enum Method {
     DoPri5,
 }
 
+/// The smallest relative tolerance every method accepts: ten unit
+/// roundoffs (RADAU5's `10 * UROUND` with its 1e-16). Below it a step's
+/// error estimate is rounding noise: BDF took 43681 steps at rtol 1e-20
+/// before failing on its step size.
+pub const MIN_RTOL: f64 = 1e-15;
+
 /// Checks the inputs every method shares; used by the steppers' constructors.
 pub fn check_inputs<D: Dim>(
     dim: D,
@@ -69,6 +75,11 @@ where
     if !(options.rtol.is_finite() && options.rtol > 0.0) {
         return Err(FailureKind::InvalidInput(
             "rtol must be positive and finite",
+        ));
+    }
+    if options.rtol <= MIN_RTOL {
+        return Err(FailureKind::InvalidInput(
+            "rtol must exceed 1e-15 (ten unit roundoffs): double precision cannot deliver less",
         ));
     }
     match &options.atol {
@@ -215,6 +226,19 @@ where
     } else {
         (t_end - t0).signum()
     };
+    // A time outside the span, or NaN, would be dropped without a word (a
+    // NaN also stopped every later time), and `sol.y[i]` would no longer be
+    // the i-th time asked for.
+    let outside = |t: f64| {
+        !t.is_finite() || (t - t0) * dir < 0.0 || (!t_end.is_nan() && (t - t_end) * dir > 0.0)
+    };
+    if times.iter().any(|&t| outside(t)) {
+        return Err(SolveError {
+            kind: FailureKind::InvalidInput("output times must be finite and within [t0, t_end]"),
+            t: t0,
+            partial: sol,
+        });
+    }
     if times.windows(2).any(|w| (w[1] - w[0]) * dir < 0.0) {
         return Err(SolveError {
             kind: FailureKind::InvalidInput(

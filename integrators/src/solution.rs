@@ -134,9 +134,20 @@ where
     /// The solution at `t` from the stored dense segments (`Output::Dense`),
     /// or `None` if `t` is outside them.
     pub fn sample(&self, t: f64) -> Option<OVector<f64, D>> {
-        let i = self.dense.partition_point(|s| s.t_end < t);
+        if t.is_nan() {
+            return None;
+        }
+        // The segments follow the integration: `t_end` rises along them
+        // forward in time and falls backward.
+        let forward = self.dense.first().is_none_or(|s| s.t_end >= s.t_start);
+        let i = if forward {
+            self.dense.partition_point(|s| s.t_end < t)
+        } else {
+            self.dense.partition_point(|s| s.t_end > t)
+        };
         let seg = self.dense.get(i)?;
-        if t < seg.t_start.min(seg.t_end) - 1e-14 * t.abs().max(1.0) {
+        let slack = 1e-14 * t.abs().max(1.0);
+        if t < seg.t_start.min(seg.t_end) - slack || t > seg.t_start.max(seg.t_end) + slack {
             return None;
         }
         let mut out = seg.coeffs[0].clone();

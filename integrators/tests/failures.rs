@@ -4,7 +4,7 @@
 
 use integrators::testset;
 use integrators::{Atol, FailureKind, Method, OdeProblem, Options, Output, solve_ivp};
-use nalgebra::{Const, Matrix1, Vector1};
+use nalgebra::{Const, DVector, Dyn, Matrix1, Vector1};
 
 /// y' = y^2, y(0) = 1: y = 1/(1 - t) blows up at t = 1.
 struct BlowUp;
@@ -35,6 +35,20 @@ impl OdeProblem<Const<1>> for NanAfterOne {
 }
 
 const METHODS: [Method; 2] = [Method::Radau5, Method::DoPri5];
+/// Input checks are shared: every method gives the same answer.
+const ALL_METHODS: [Method; 3] = [Method::Radau5, Method::DoPri5, Method::Bdf];
+
+/// y' = -y with a dimension of its own choosing (to give it a wrong `y0`).
+struct DynDecay(usize);
+
+impl OdeProblem<Dyn> for DynDecay {
+    fn dim(&self) -> Dyn {
+        Dyn(self.0)
+    }
+    fn rhs(&mut self, _t: f64, y: &DVector<f64>, dy: &mut DVector<f64>) {
+        dy.copy_from(&(-y));
+    }
+}
 
 #[test]
 fn blow_up_in_finite_time_is_a_typed_error_near_t_1() {
@@ -81,7 +95,7 @@ fn blow_up_in_finite_time_is_a_typed_error_near_t_1() {
 
 #[test]
 fn a_nan_right_hand_side_is_non_finite() {
-    for method in METHODS {
+    for method in ALL_METHODS {
         let options = Options::with_tol(1e-6, 1e-6);
         let err = solve_ivp(
             method,
@@ -105,7 +119,7 @@ fn a_nan_right_hand_side_is_non_finite() {
 #[test]
 fn a_nan_at_the_start_is_non_finite() {
     let options = Options::default();
-    for method in METHODS {
+    for method in ALL_METHODS {
         let err = solve_ivp(
             method,
             &mut NanAfterOne,
@@ -195,8 +209,10 @@ fn invalid_inputs_are_rejected() {
         (good.clone(), Vector1::new(f64::INFINITY), 1.0),
         (good.clone(), y0, 0.0),
         (good.clone(), y0, f64::NAN),
+        // Below what double precision can deliver (BDF took 43681 steps).
+        (Options::with_tol(1e-20, 1e-6), y0, 1.0),
     ];
-    for method in METHODS {
+    for method in ALL_METHODS {
         for (k, (options, y0, t_end)) in cases.iter().enumerate() {
             let err = solve_ivp(
                 method,
@@ -233,4 +249,97 @@ fn unsorted_output_times_are_rejected() {
     )
     .expect_err("unsorted");
     assert!(matches!(err.kind, FailureKind::InvalidInput(_)));
+}
+
+/// A `y0` of the wrong length is an error for every method (BDF indexed
+/// out of bounds).
+#[test]
+fn a_y0_of_the_wrong_dimension_is_rejected() {
+    for method in ALL_METHODS {
+        let err = solve_ivp(
+            method,
+            &mut DynDecay(3),
+            0.0,
+            DVector::from_vec(vec![1.0, 1.0]),
+            1.0,
+            &Options::default(),
+            Output::Steps,
+            &mut [],
+        )
+        .expect_err("wrong dimension");
+        assert_eq!(
+            err.kind,
+            FailureKind::InvalidInput("y0 does not have the problem's dimension"),
+            "{method:?}"
+        );
+    }
+}
+
+/// An output time outside the span, or NaN, is an error: it was dropped
+/// without a word (a NaN dropped every later time too), so `y[i]` was not
+/// the i-th time asked for.
+#[test]
+fn output_times_outside_the_span_are_rejected() {
+    for times in [vec![-1.0, 0.5], vec![0.2, 2.0], vec![0.2, f64::NAN, 0.5]] {
+        for method in ALL_METHODS {
+            let err = solve_ivp(
+                method,
+                &mut BlowUp,
+                0.0,
+                Vector1::new(1.0),
+                0.5,
+                &Options::default(),
+                Output::Times(times.clone()),
+                &mut [],
+            )
+            .expect_err("outside the span");
+            assert!(
+                matches!(err.kind, FailureKind::InvalidInput(_)),
+                "{method:?} {times:?}: {:?}",
+                err.kind
+            );
+        }
+    }
+    // The span's own ends are fine, backward too.
+    let sol = solve_ivp(
+        Method::Bdf,
+        &mut BlowUp,
+        0.5,
+        Vector1::new(2.0),
+        0.0,
+        &Options::default(),
+        Output::Times(vec![0.5, 0.25, 0.0]),
+        &mut [],
+    )
+    .expect("backward, within the span");
+    assert_eq!(sol.t, [0.5, 0.25, 0.0]);
+}
+
+/// Dense output of a backward integration samples the solution (the
+/// segments' search assumed rising times, and every sample was `None`).
+#[test]
+fn dense_output_of_a_backward_run_samples() {
+    for method in ALL_METHODS {
+        let sol = solve_ivp(
+            method,
+            &mut DynDecay(1),
+            1.0,
+            DVector::from_vec(vec![1.0]),
+            0.0,
+            &Options::with_tol(1e-8, 1e-10),
+            Output::Dense,
+            &mut [],
+        )
+        .expect("decay backward");
+        for t in [1.0, 0.7, 0.5, 0.2, 0.0] {
+            let y = sol.sample(t).unwrap_or_else(|| panic!("{method:?} at {t}"))[0];
+            let exact = (1.0 - t).exp();
+            assert!(
+                (y - exact).abs() < 1e-6 * exact,
+                "{method:?} at {t}: {y} vs {exact}"
+            );
+        }
+        assert!(sol.sample(1.5).is_none() && sol.sample(-0.5).is_none());
+        assert!(sol.sample(f64::NAN).is_none());
+    }
 }
