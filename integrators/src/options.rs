@@ -20,6 +20,16 @@ impl Atol {
 
 /// Options common to all integrators. Method-specific tuning constants live
 /// with each method (see `radau`, `bdf`, `dopri`).
+///
+/// Each step's error estimate is held below `atol_i + rtol |y_i|` per
+/// component (a weighted root-mean-square norm). So `atol_i` must sit well
+/// below the size of component `i` wherever it matters: with the default
+/// 1e-6, a concentration of 1e-5 (Robertson's y2) is controlled only to
+/// 10 %, and one of 1e-22 (E5) not at all. The tolerances bound the local
+/// error of each step, not the global error at the end, which accumulates
+/// and can be amplified by the problem: at rtol 1e-9 Radau5 gives 7.9
+/// correct digits on HIRES (`testset`), not 9. Every method refuses
+/// `rtol <= 1e-15` ([`crate::ivp::MIN_RTOL`]) and non-positive `atol`.
 #[derive(Debug, Clone)]
 pub struct Options {
     /// Relative tolerance (scalar; per-component relative tolerances are rarely

@@ -22,7 +22,9 @@ where
     fn t_prev(&self) -> f64;
     /// The current state.
     fn y(&self) -> &OVector<f64, D>;
-    /// Dense output on [t_prev, t] written into `out`.
+    /// Dense output on [t_prev, t] written into `out`. Outside that step it
+    /// extrapolates the step's polynomial without a check (and soon without
+    /// meaning); [`crate::Solution::sample`] checks the span.
     fn dense_into(&self, t: f64, out: &mut OVector<f64, D>);
     /// The last step's interpolant in power form (allocates; used for `Output::Dense`).
     fn dense_segment(&self) -> DenseSegment<D>;
