@@ -34,6 +34,10 @@ impl fmt::Display for FailureKind {
     }
 }
 
+/// So that `Radau5::new(...)?` works in a function returning
+/// `Box<dyn Error>`.
+impl std::error::Error for FailureKind {}
+
 /// A failed solve: what went wrong, at what time, and everything computed up to then.
 #[derive(Debug, Clone)]
 pub struct SolveError<S> {

@@ -700,6 +700,8 @@ impl OdeProblem<Const<1>> for PoisonedAfterHalf {
     }
 }
 
+/// The step shrinks against the NaN until it gives up; the error names the
+/// right-hand side (as Radau5's does), not the step size it ended at.
 #[test]
 fn repeated_newton_failure_is_a_typed_error() {
     let mut problem = PoisonedAfterHalf;
@@ -717,13 +719,7 @@ fn repeated_newton_failure_is_a_typed_error() {
             break e;
         }
     };
-    assert!(
-        matches!(
-            err,
-            FailureKind::NewtonFailure | FailureKind::StepSizeTooSmall { .. }
-        ),
-        "{err:?}"
-    );
+    assert_eq!(err, FailureKind::NonFinite);
     assert!(bdf.t() <= 0.5 && bdf.t() > 0.49, "{err:?} at {}", bdf.t());
     assert!(bdf.y()[0].is_finite());
     assert!((bdf.y()[0] - (-bdf.t()).exp()).abs() < 1e-4);
