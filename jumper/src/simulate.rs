@@ -20,6 +20,13 @@
 //! pin, `F = m_total (a_com + g y_hat)` with `a_com = J u' + Jdot u`
 //! (jumper-model.md, "Ground reaction force and jump height"):
 //! `F_T = F.x`, `F_N = F.y`.
+//!
+//! Another actuator model (states of its own after the jumper's eight) runs
+//! on the same driver kit as [`crate::activation`]: [`integrate`] with
+//! [`radau_structure`], the take-off event and [`push_limit_events`],
+//! [`Sample::under`] and [`result_of_samples`] for the lab's summary, and
+//! [`failure_kind`] for its errors. `examples/lagged_torques.rs` is a small
+//! worked instance.
 
 use std::cell::Cell;
 use std::fmt;
@@ -399,7 +406,7 @@ impl Jumper {
 // Always inlined: as a call (which LLVM chose for the output samples) the
 // two vectors go through memory.
 #[inline(always)]
-pub(crate) fn split(y: &State) -> (Joints, Joints) {
+pub fn split(y: &State) -> (Joints, Joints) {
     (
         y.fixed_rows::<NQ>(0).into_owned(),
         y.fixed_rows::<NQ>(NQ).into_owned(),
@@ -457,11 +464,7 @@ impl<'a> JumperOde<'a> {
 
 /// The first joint whose actuator torque, or else passive torque, is not
 /// finite at `t`: what explains a failed integration.
-pub(crate) fn first_nonfinite(
-    t: f64,
-    actuator: &Joints,
-    passive: &Joints,
-) -> Option<NonFiniteTorque> {
+pub fn first_nonfinite(t: f64, actuator: &Joints, passive: &Joints) -> Option<NonFiniteTorque> {
     let find = |v: &Joints| v.iter().position(|x| !x.is_finite());
     let (j, source) = find(actuator)
         .map(|j| (j, TorqueSource::Actuator))
@@ -476,7 +479,7 @@ pub(crate) fn first_nonfinite(
 /// What a failed solve's `kind` means for the user: a non-finite torque
 /// when one was seen (the step-size collapse it causes included), a bad
 /// option, or the integrator's own reason.
-pub(crate) fn failure_kind(kind: FailureKind, nonfinite: Option<NonFiniteTorque>) -> SimErrorKind {
+pub fn failure_kind(kind: FailureKind, nonfinite: Option<NonFiniteTorque>) -> SimErrorKind {
     match (kind, nonfinite) {
         (FailureKind::NonFinite | FailureKind::StepSizeTooSmall { .. }, Some(n)) => {
             SimErrorKind::NonFiniteTorque(n)
@@ -671,7 +674,7 @@ pub struct IntegratorStats {
 }
 
 impl IntegratorStats {
-    pub(crate) fn new(options: &SimOptions, s: &Stats) -> Self {
+    pub fn new(options: &SimOptions, s: &Stats) -> Self {
         IntegratorStats {
             integrator: options.integrator,
             rtol: options.rtol,
@@ -740,7 +743,7 @@ pub struct SimError {
 }
 
 impl SimError {
-    pub(crate) fn new(kind: SimErrorKind, t: f64) -> Self {
+    pub fn new(kind: SimErrorKind, t: f64) -> Self {
         SimError {
             kind,
             t,
@@ -779,7 +782,7 @@ impl std::error::Error for SimError {}
 const MAX_SAMPLES: f64 = 1e6;
 
 /// Checks the options, naming the bad one.
-pub(crate) fn check_options(options: &SimOptions, duration: f64) -> Result<(), SimError> {
+pub fn check_options(options: &SimOptions, duration: f64) -> Result<(), SimError> {
     let bad = |m: String| Err(SimError::new(SimErrorKind::InvalidOptions(m), 0.0));
     for (name, v) in [("rtol", options.rtol), ("atol", options.atol)] {
         if !(v.is_finite() && v > 0.0) {
@@ -845,13 +848,10 @@ fn integrator_options(jumper: &Jumper, options: &SimOptions) -> Options {
     integrator_options_for(jumper, options, NY)
 }
 
-/// [`integrator_options`] for a state of `states` components whose first
-/// [`NY`] are the jumper's (q, then u).
-pub(crate) fn integrator_options_for(
-    jumper: &Jumper,
-    options: &SimOptions,
-    states: usize,
-) -> Options {
+/// The integrator's options (tolerances, the tighter toe tolerance with the
+/// ground torque, the step budget) for a state of `states` components whose
+/// first [`NY`] are the jumper's (q, then u).
+pub fn integrator_options_for(jumper: &Jumper, options: &SimOptions, states: usize) -> Options {
     Options {
         rtol: options.rtol,
         atol: absolute_tolerance(options.atol, jumper.passive.ground.is_some(), states),
@@ -871,10 +871,10 @@ fn radau_config(options: &SimOptions) -> RadauConfig {
     }
 }
 
-/// The Jacobian reuse and the second-order structure of [`radau_config`],
+/// The Jacobian reuse and the second-order structure of the lab's Radau configuration,
 /// for any state whose first [`NY`] components are the jumper's (q, then
 /// u; the rest may be anything, e.g. activations).
-pub(crate) fn radau_structure() -> RadauConfig {
+pub fn radau_structure() -> RadauConfig {
     RadauConfig {
         jacobian_reuse_theta: RADAU_JACOBIAN_REUSE_THETA,
         m1: NQ,
@@ -957,7 +957,7 @@ pub fn simulate_jumper(jumper: &Jumper, options: &SimOptions) -> Result<SimResul
 
 /// One event per joint limit, after the take-off event (the summary's
 /// order), on any state whose first components are the joint angles.
-pub(crate) fn push_limit_events<'a, const N: usize>(
+pub fn push_limit_events<'a, const N: usize>(
     events: &mut Vec<Event<'a, Const<N>>>,
     limits: &'a [summary::LimitCheck],
 ) {
@@ -976,7 +976,7 @@ pub(crate) fn push_limit_events<'a, const N: usize>(
 /// step record when `options` ask for one), or the other integrators
 /// through `solve_ivp`, with the tolerances of [`integrator_options_for`].
 /// An unusable Radau configuration is an error at t = 0.
-pub(crate) fn integrate<const N: usize, P: OdeProblem<Const<N>>>(
+pub fn integrate<const N: usize, P: OdeProblem<Const<N>>>(
     jumper: &Jumper,
     ode: &mut P,
     y0: SVector<f64, N>,
@@ -1013,7 +1013,7 @@ pub(crate) fn integrate<const N: usize, P: OdeProblem<Const<N>>>(
 }
 
 /// A solve's result: the solution, or the failure with the part before it.
-pub(crate) type Outcome<const N: usize> =
+pub type Outcome<const N: usize> =
     Result<Solution<Const<N>>, integrators::SolveError<Solution<Const<N>>>>;
 
 /// The samples at `times` (sorted, inside `[t0, t1]`) of the motion that
@@ -1096,7 +1096,7 @@ fn result_of(
 
 /// The summary of `samples`, taken from `solution` (of any state size),
 /// with its events and statistics.
-pub(crate) fn result_of_samples<D: Dim>(
+pub fn result_of_samples<D: Dim>(
     jumper: &Jumper,
     options: &SimOptions,
     limits: &[summary::LimitCheck],
