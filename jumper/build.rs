@@ -16,6 +16,8 @@ const LAB: codegen::Requirements = codegen::Requirements {
     all_outputs: true,
     // The ground reaction, body weight and jump height read `g`.
     gravity_down: Some("g"),
+    // Every `[m]` parameter is a segment dimension.
+    positive_lengths: true,
     see: "README.md, \"Changing the model\"",
 };
 

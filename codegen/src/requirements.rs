@@ -9,7 +9,7 @@
 //! Checking the program's requirements in the build script, before
 //! generating, turns both into one message at the model file's line.
 
-use model_dsl::{Expr, Model, Positive, Span};
+use model_dsl::{Expr, Model, Positive, Quantity, Span};
 
 /// The structure a program needs: checked by [`check`].
 #[derive(Debug, Clone, Copy)]
@@ -29,6 +29,10 @@ pub struct Requirements<'a> {
     /// parameter of this name with a positive default: the program reads
     /// the parameter itself (the body weight, the ground reaction).
     pub gravity_down: Option<&'a str>,
+    /// Every length parameter (`[m]`) has a positive default: the program
+    /// reads them as segment dimensions (a negative shank would build and
+    /// draw a jumper folded through its own foot).
+    pub positive_lengths: bool,
     /// Where to read about changing the structure (a file of the program).
     pub see: &'a str,
 }
@@ -154,6 +158,22 @@ pub fn check(model: &Model, req: &Requirements) -> Result<(), String> {
         }
     }
 
+    if req.positive_lengths {
+        for p in &model.parameters {
+            let length = p.unit.as_deref().map(Quantity::of_unit) == Some(Quantity::Length);
+            if length && !(p.default > 0.0) {
+                errors.push(format!(
+                    "{}: error: {} reads every length as a segment dimension: parameter `{}` \
+                     must be positive, not {}",
+                    at(p.span),
+                    req.program,
+                    p.name,
+                    p.default
+                ));
+            }
+        }
+    }
+
     if errors.is_empty() {
         Ok(())
     } else {
@@ -191,6 +211,7 @@ mod tests {
         points: &["toe", "heel"],
         all_outputs: true,
         gravity_down: Some("g"),
+        positive_lengths: true,
         see: "ARCHITECTURE.md",
     };
 
@@ -296,6 +317,30 @@ mod tests {
                 "{params} / {gravity}: {e}"
             );
         }
+    }
+
+    /// A length in metres that is not positive is named at its line.
+    #[test]
+    fn lengths_must_be_positive() {
+        let with_length = |l: &str| {
+            let text = format!(
+                "model two\nplanar\nparameter g = 9.81 [m/s^2]\nparameter l = {l} [m]\n\
+                 gravity = (0, -g)\n\
+                 body foot {{ mass = 1 inertia = 0.1 com = (0.1, 0) }}\n\
+                 body shank {{ mass = 1 inertia = 0.1 com = (l, 0) }}\n\
+                 joint toe {{ parent = ground child = foot coordinate = q1 sign = +1 }}\n\
+                 joint ankle {{ parent = foot child = shank at = (0.2, 0) coordinate = q2 sign = +1 }}\n\
+                 {ACTUATORS}\n{POINTS}\noutput {ALL}\n"
+            );
+            check(&model_dsl::parse(&text, "two.model").expect("valid"), &LAB)
+        };
+        assert_eq!(with_length("0.458"), Ok(()));
+        let e = with_length("-0.458").unwrap_err();
+        assert!(
+            e.starts_with("two.model:4:11:")
+                && e.contains("parameter `l` must be positive, not -0.458"),
+            "{e}"
+        );
     }
 
     #[test]
