@@ -355,7 +355,7 @@ fn an_integration_failure_shows_a_message() {
     assert_eq!(h.state().settings.controls.knee[4], 1e9);
     let err = h.state().sim_error.clone().expect("the simulation fails");
     assert!(
-        h.query_by_label_contains("Simulation failed").is_some(),
+        h.query_all_by_label_contains("Simulation failed").count() >= 1,
         "no failure message shown for {err}"
     );
     // It names the node typed, not only how the integration failed.
@@ -363,9 +363,34 @@ fn an_integration_failure_shows_a_message() {
         err.contains("likely cause: knee node 5 of 10"),
         "the node named in {err}"
     );
+    // The motion up to the failure is shown, as `jumper simulate`'s
+    // PARTIAL RUN, and the last complete run faintly behind it.
+    let partial = h.state().run.as_ref().map(|r| r.duration());
+    assert!(partial.is_some_and(|t| t > 0.0 && t < 0.5), "{partial:?}");
+    assert!(
+        h.state()
+            .previous
+            .as_ref()
+            .is_some_and(|r| r.duration() == 0.5)
+    );
+    assert!(h.query_by_label_contains("PARTIAL RUN").is_some());
     // And undo brings the jumper back.
     click(&mut h, "Undo");
     assert!(h.state().sim_error.is_none());
+    assert!(h.query_by_label_contains("PARTIAL RUN").is_none());
+}
+
+/// A torque that keeps the integrator busy past the window's step budget
+/// says that `jumper simulate` would go on (it finishes the same file).
+#[test]
+fn the_step_budget_is_named_as_the_windows() {
+    let mut h = harness(JumperApp::new());
+    drag_node(&mut h, KNEE, 4, 0.0);
+    h.get_by_label("Selected node torque (N m)")
+        .set_value_accesskit(5e5);
+    h.run();
+    let err = h.state().sim_error.clone().expect("the simulation fails");
+    assert!(err.contains("the simulator stops at 20000 steps"), "{err}");
 }
 
 #[test]
@@ -1078,4 +1103,24 @@ fn the_editor_and_the_report_warn_where_torques_leave_the_envelope() {
         let nodes: Vec<[f64; 2]> = (0..10).map(|i| [0.5 * i as f64 / 9.0, curve[i]]).collect();
         assert!(jumper::gui::torque_editor::nodes_outside(run, j, &nodes).is_empty());
     }
+}
+
+/// At 1024 points wide the export row wraps inside the control panel
+/// (the window button ran past the panel's clipped edge, half hidden).
+#[test]
+fn the_export_row_fits_a_small_window() {
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1024.0, 700.0))
+        .build_ui_state(|ui, app: &mut JumperApp| app.ui(ui), JumperApp::new());
+    h.run();
+    h.get_by_label("Export window PNG").scroll_to_me();
+    h.run();
+    let button = h.get_by_label("Export window PNG").rect();
+    // The settings file field reaches the panel's right edge.
+    let panel_right = h.get_by_label("Settings file").rect().max.x;
+    assert!(
+        button.max.x <= panel_right,
+        "the button ends at x = {} past the panel's {panel_right}",
+        button.max.x
+    );
 }

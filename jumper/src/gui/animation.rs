@@ -199,14 +199,16 @@ impl JumperApp {
     }
 
     fn report(&mut self, ui: &mut egui::Ui) {
-        ui.label(
-            RichText::new(if self.showing_best() {
-                "Report: the optimizer's best jump so far (final time)"
-            } else {
-                "Report (final time)"
-            })
-            .strong(),
-        );
+        let partial = self.sim_error.is_some() && !self.showing_best();
+        let title = match (self.showing_best(), partial, &self.run) {
+            (true, _, _) => "Report: the optimizer's best jump so far (final time)".to_string(),
+            (false, true, Some(run)) => format!(
+                "Report: PARTIAL RUN, the motion up to the failure at t = {:.3} s",
+                run.duration()
+            ),
+            _ => "Report (final time)".to_string(),
+        };
+        ui.label(RichText::new(title).strong());
         let Some(run) = shown(self.mode, &self.optimization_run, &self.run) else {
             ui.label(RichText::new("No result.").weak());
             if let Some(e) = &self.sim_error {
@@ -337,7 +339,8 @@ fn error_box(ui: &mut egui::Ui, e: &str) {
             );
             ui.label(
                 RichText::new(
-                    "Undo (Ctrl+Z) or edit the torques; the last good run is drawn faintly.",
+                    "Undo (Ctrl+Z) or edit the torques. Shown: the motion up to the failure, \
+                     if any, and the last complete run faintly.",
                 )
                 .small(),
             );

@@ -140,6 +140,8 @@ pub struct JumperApp {
     pub pinned: Option<Run>,
     /// Why the last simulation failed, if it did.
     pub sim_error: Option<String>,
+    /// Whether `run` is a whole simulation (not the part before a failure).
+    run_was_complete: bool,
     pub messages: Vec<Message>,
     pub history: History<Settings>,
     pub anim: Animation,
@@ -199,6 +201,7 @@ impl JumperApp {
             previous: None,
             pinned: None,
             sim_error: None,
+            run_was_complete: false,
             messages: Vec::new(),
             history: History::default(),
             anim: Animation {
@@ -289,20 +292,27 @@ impl JumperApp {
         match sim_bridge::simulate(&self.settings) {
             Ok(run) => {
                 self.sim_error = None;
+                self.run_was_complete = true;
                 let tf = run.duration();
                 if self.anim.time > tf {
                     self.anim.time = tf;
                 }
                 self.run = Some(run);
             }
-            Err(e) => {
-                if self.sim_error.as_deref() != Some(e.as_str()) {
-                    self.error(e.clone());
+            Err(sim_bridge::Failed { message, partial }) => {
+                // Said again at every press of Simulate, not only when new.
+                self.error(format!("Simulation failed: {message}"));
+                self.sim_error = Some(message);
+                // The last complete run is the faint one; the motion up to
+                // the failure, if any, is shown (the report says partial).
+                if let Some(run) = self.run.take().filter(|_| self.run_was_complete) {
+                    self.previous = Some(run);
                 }
-                self.sim_error = Some(e);
-                if self.run.is_some() {
-                    self.previous = self.run.take();
+                self.run_was_complete = false;
+                if let Some(run) = &partial {
+                    self.anim.time = self.anim.time.min(run.duration());
                 }
+                self.run = partial;
             }
         }
         self.last_update = Some(start.elapsed());
@@ -316,7 +326,7 @@ impl JumperApp {
         if before.same_motion(&self.settings) {
             return;
         }
-        if let Some(run) = &self.run {
+        if let Some(run) = self.run.as_ref().filter(|_| self.run_was_complete) {
             self.previous = Some(run.clone());
         }
     }
@@ -523,13 +533,22 @@ impl JumperApp {
         };
         match Settings::load(&path) {
             Ok(s) => {
+                // Load is an undoable edit: unsaved work is one Undo away.
+                let unsaved = self.settings != self.baseline;
                 self.apply_edit(s);
                 self.forget_best();
                 // Switching activation on again starts from this file's
                 // (or the default) table, not one stashed from the last.
                 self.activation_off = None;
                 self.baseline = self.settings.clone();
-                self.info(format!("Loaded {}", path.display()));
+                self.info(if unsaved {
+                    format!(
+                        "Loaded {}; the unsaved edits before it are one Undo (Ctrl+Z) away.",
+                        path.display()
+                    )
+                } else {
+                    format!("Loaded {}", path.display())
+                });
                 self.follow_best_field(&path);
                 self.current_file = Some(path);
             }
@@ -812,7 +831,10 @@ impl JumperApp {
             }
             // The optimizer simulated it already; a failure here is only
             // the window's own limits (duration, steps): say so, keep going.
-            Err(e) => self.error(format!("The optimizer's best could not be shown: {e}")),
+            Err(e) => self.error(format!(
+                "The optimizer's best could not be shown: {}",
+                e.message
+            )),
         }
     }
 

@@ -156,7 +156,7 @@ impl JumperApp {
     /// The report image's file and the export buttons (in Optimization mode
     /// the report is the best jump's while the panels show it).
     fn export_row(&mut self, ui: &mut egui::Ui) {
-        ui.horizontal(|ui| {
+        ui.horizontal_wrapped(|ui| {
             let label = ui.label("Report image");
             ui.add(egui::TextEdit::singleline(&mut self.export_field).desired_width(150.0))
                 .labelled_by(label.id);

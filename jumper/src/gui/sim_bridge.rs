@@ -12,8 +12,9 @@ use egui_plot::PlotPoint;
 use crate::eom;
 use crate::optimize::envelope::{self, Excursion};
 use crate::settings::Settings;
-use crate::simulate::{Jumper, SimOptions, SimResult, simulate_jumper};
+use crate::simulate::{Jumper, SimErrorKind, SimOptions, SimResult, simulate_jumper};
 use crate::statics;
+use integrators::FailureKind;
 
 pub use crate::summary::NEAR_ZERO_FRACTION;
 
@@ -110,30 +111,62 @@ pub fn initialize(settings: &Settings) -> Result<Settings, String> {
     statics::initialize(&settings.model(), settings).map_err(|e| e.to_string())
 }
 
+/// A simulation that failed: why, and the motion up to the failure when
+/// there is one to show (as `jumper simulate`'s PARTIAL RUN).
+#[derive(Debug, Clone)]
+pub struct Failed {
+    pub message: String,
+    pub partial: Option<Run>,
+}
+
+impl Failed {
+    fn message(message: impl Into<String>) -> Self {
+        Failed {
+            message: message.into(),
+            partial: None,
+        }
+    }
+}
+
 /// Simulates `settings` (with their model) and builds the plot data.
-pub fn simulate(settings: &Settings) -> Result<Run, String> {
+pub fn simulate(settings: &Settings) -> Result<Run, Failed> {
     let d = settings.controls.duration;
     if !(d.is_finite() && d > 0.0 && d <= MAX_DURATION) {
-        return Err(format!(
+        return Err(Failed::message(format!(
             "the duration {d} s is outside what the simulator shows (up to {MAX_DURATION} s); \
              `jumper simulate` runs any duration"
-        ));
+        )));
     }
     let start = Instant::now();
-    let jumper = Jumper::new(settings).map_err(|e| e.to_string())?;
+    let jumper = Jumper::new(settings).map_err(|e| Failed::message(e.to_string()))?;
     let options = SimOptions {
         max_steps: MAX_STEPS,
         ..SimOptions::default()
     };
-    let result = simulate_jumper(&jumper, &options).map_err(|e| {
-        // A huge torque fails as a step size or a state: name the node.
-        match envelope::likely_cause(settings, &e) {
-            Some(cause) => format!("{e}; {cause}"),
-            None => e.to_string(),
+    match simulate_jumper(&jumper, &options) {
+        Ok(result) => Ok(build_run(settings.clone(), result, start.elapsed())),
+        Err(e) => {
+            // A huge torque fails as a step size or a state: name the node.
+            let mut message = match envelope::likely_cause(settings, &e) {
+                Some(cause) => format!("{e}; {cause}"),
+                None => e.to_string(),
+            };
+            if matches!(
+                e.kind,
+                SimErrorKind::Integration(FailureKind::TooManySteps { .. })
+            ) {
+                message.push_str(&format!(
+                    " (the simulator stops at {MAX_STEPS} steps to stay responsive; \
+                     `jumper simulate` goes on)"
+                ));
+            }
+            let partial = e
+                .partial
+                .filter(|p| p.samples.len() >= 2)
+                .map(|p| build_run(settings.clone(), *p, start.elapsed()));
+            Err(Failed { message, partial })
         }
-    })?;
-    let elapsed = start.elapsed();
-    Ok(build_run(settings.clone(), result, elapsed))
+    }
 }
 
 fn build_run(settings: Settings, result: SimResult, elapsed: Duration) -> Run {
