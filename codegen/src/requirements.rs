@@ -161,7 +161,7 @@ pub fn check(model: &Model, req: &Requirements) -> Result<(), String> {
     if req.positive_lengths {
         for p in &model.parameters {
             let length = p.unit.as_deref().map(Quantity::of_unit) == Some(Quantity::Length);
-            if length && !(p.default > 0.0) {
+            if length && p.default <= 0.0 {
                 errors.push(format!(
                     "{}: error: {} reads every length as a segment dimension: parameter `{}` \
                      must be positive, not {}",

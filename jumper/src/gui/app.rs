@@ -312,7 +312,7 @@ impl JumperApp {
                 if let Some(run) = &partial {
                     self.anim.time = self.anim.time.min(run.duration());
                 }
-                self.run = partial;
+                self.run = partial.map(|run| *run);
             }
         }
         self.last_update = Some(start.elapsed());

@@ -116,7 +116,7 @@ pub fn initialize(settings: &Settings) -> Result<Settings, String> {
 #[derive(Debug, Clone)]
 pub struct Failed {
     pub message: String,
-    pub partial: Option<Run>,
+    pub partial: Option<Box<Run>>,
 }
 
 impl Failed {
@@ -163,7 +163,7 @@ pub fn simulate(settings: &Settings) -> Result<Run, Failed> {
             let partial = e
                 .partial
                 .filter(|p| p.samples.len() >= 2)
-                .map(|p| build_run(settings.clone(), *p, start.elapsed()));
+                .map(|p| Box::new(build_run(settings.clone(), *p, start.elapsed())));
             Err(Failed { message, partial })
         }
     }
