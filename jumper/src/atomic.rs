@@ -44,8 +44,8 @@ fn replace(
     let result = (|| {
         fill(&tmp, &mut file)?;
         drop(file);
-        // Keep the old file's permissions (a fresh file gets the umask's);
-        // after the writes, so a read-only old file is no obstacle.
+        // Keep the old file's permissions (a fresh file gets the umask's),
+        // after the writes.
         if let Ok(meta) = fs::metadata(path) {
             fs::set_permissions(&tmp, meta.permissions())?;
         }
@@ -87,7 +87,7 @@ pub fn create_folder_of(path: &Path) -> io::Result<()> {
 /// points to (renaming over the link would replace the link with a
 /// regular file and leave its target as it was), or `path` itself. Not a
 /// directory, device or pipe: renaming over one would replace it (as root,
-/// `/dev/null` with a regular file). A hard link still parts from its other
+/// `/dev/null` with a regular file); not a read-only file. A hard link still parts from its other
 /// names, as with every editor that saves by renaming.
 pub fn target(path: &Path) -> io::Result<PathBuf> {
     let target = follow_links(path)?;
@@ -99,6 +99,12 @@ pub fn target(path: &Path) -> io::Result<PathBuf> {
             } else {
                 "is not a regular file (a device or pipe): not replaced"
             },
+        )),
+        // A rename would go round the protection someone put on it (and
+        // as root it would always succeed): as an editor does, refuse.
+        Ok(meta) if meta.permissions().readonly() => Err(io::Error::new(
+            io::ErrorKind::PermissionDenied,
+            "is read-only: not replaced (make it writable to save over it)",
         )),
         _ => Ok(target),
     }
@@ -256,5 +262,30 @@ pub(crate) mod tests {
         create_folder_of(&deep).unwrap();
         write(&deep, b"x").unwrap();
         assert_eq!(fs::read(&deep).unwrap(), b"x");
+    }
+
+    /// A read-only file is not replaced (a rename would go round its
+    /// protection, and as root always succeed), and nothing is left behind;
+    /// made writable again, it is saved over.
+    #[test]
+    fn a_read_only_file_is_not_replaced() {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().to_path_buf();
+        let path = dir.join("mine.toml");
+        fs::write(&path, b"kept").unwrap();
+        let mut permissions = fs::metadata(&path).unwrap().permissions();
+        permissions.set_readonly(true);
+        fs::set_permissions(&path, permissions.clone()).unwrap();
+        let e = write(&path, b"new").unwrap_err();
+        assert_eq!(e.kind(), io::ErrorKind::PermissionDenied);
+        assert!(e.to_string().contains("read-only"), "{e}");
+        assert!(check_writable(&path).is_err());
+        assert_eq!(fs::read(&path).unwrap(), b"kept");
+        assert_eq!(entries(&dir), ["mine.toml"]);
+        #[allow(clippy::permissions_set_readonly_false)]
+        permissions.set_readonly(false);
+        fs::set_permissions(&path, permissions).unwrap();
+        write(&path, b"new").unwrap();
+        assert_eq!(fs::read(&path).unwrap(), b"new");
     }
 }
