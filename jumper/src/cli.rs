@@ -57,7 +57,9 @@ pub struct SimulateArgs {
     /// Absolute tolerance of the integrator (rad, rad/s).
     #[arg(long, default_value_t = DEFAULT_ATOL, value_name = "X", allow_hyphen_values = true)]
     pub atol: f64,
-    /// Output step of the time series, s.
+    /// Output step of the time series (timeseries.csv, the plots), s. The
+    /// report's extremes and checks are read at this step or 1 ms,
+    /// whichever is finer, so a coarse step changes only the files.
     #[arg(long, default_value_t = DEFAULT_OUTPUT_STEP, value_name = "SECONDS", allow_hyphen_values = true)]
     pub step: f64,
     /// Run the simulation N times and report the median wall time per
@@ -316,11 +318,14 @@ pub fn run_simulate(args: &SimulateArgs) -> ExitCode {
         Ok(s) => s,
         Err(e) => return fail(EXIT_USAGE, &e.to_string()),
     };
+    // The report reads its extremes and checks from the samples: at
+    // `--step 0.25` it missed a pulling ground and a hyperextended knee.
+    let report_step = args.step.min(DEFAULT_OUTPUT_STEP);
     let options = SimOptions {
         integrator: args.integrator,
         rtol: args.rtol,
         atol: args.atol,
-        output_step: args.step,
+        output_step: report_step,
         ..SimOptions::default()
     };
     // The options are the command line's, not the file's: no file name.
@@ -358,10 +363,21 @@ pub fn run_simulate(args: &SimulateArgs) -> ExitCode {
     // A file that cannot be written does not cost the report: it is
     // printed with the files that were written, and the error after it.
     let mut files = Vec::new();
-    let write_error = args
-        .out
-        .as_ref()
-        .and_then(|dir| write_outputs(dir, &result, &mut files).err());
+    let write_error = args.out.as_ref().and_then(|dir| {
+        // A coarser time series is the same motion sampled at its own step
+        // (Radau's steps do not depend on the output times).
+        let coarse = (args.step > report_step).then(|| {
+            let options = SimOptions {
+                output_step: args.step,
+                ..options.clone()
+            };
+            match simulate::simulate_jumper(&jumper, &options) {
+                Ok(r) => r,
+                Err(e) => e.partial.map_or_else(|| result.clone(), |p| *p),
+            }
+        });
+        write_outputs(dir, coarse.as_ref().unwrap_or(&result), &mut files).err()
+    });
     // A warning, not a clamp: the jump is simulated with the torques as given.
     let excursions = envelope::check(&settings, &result.samples);
     let beyond = envelope::nodes_beyond_peak(&settings);

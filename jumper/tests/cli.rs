@@ -615,3 +615,43 @@ fn init_param_changes_the_model_and_simulate_reports_it() {
         );
     }
 }
+
+/// `--step` sets the time series' step, not the report's: a coarse step
+/// gives the same summary (at 0.25 s it missed the peak ground force and a
+/// pulling ground), and a time series at its own step.
+#[test]
+fn a_coarse_step_changes_the_files_not_the_report() {
+    let dir = scratch("coarse-step");
+    let settings = example("task7-ground-ligament");
+    let fine = json(&run_ok(["simulate", "--json", "--settings", &settings]));
+    let out = dir.join("out");
+    let coarse = json(&run_ok([
+        "simulate",
+        "--json",
+        "--settings",
+        &settings,
+        "--step",
+        "0.25",
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    for key in [
+        "max_jump_height",
+        "max_normal_force",
+        "max_normal_force_time",
+        "min_normal_force",
+        "hyperextension",
+        "warnings",
+        "verdict",
+    ] {
+        assert_eq!(fine[key], coarse[key], "{key}");
+    }
+    let csv = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    let times: Vec<&str> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert_eq!(times.len(), 3, "{times:?}");
+    assert!(times[1].starts_with("0.25"), "{times:?}");
+}
