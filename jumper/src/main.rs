@@ -139,7 +139,11 @@ fn state_vector(values: &[f64], flag: &str) -> Result<SVector<f64, NQ>, String> 
     if values.len() != NQ {
         return Err(format!(
             "--{flag} needs {NQ} comma-separated numbers ({}), got {}",
-            eom::COORDINATES.join(", "),
+            if flag == "u" {
+                eom::SPEEDS.join(", ")
+            } else {
+                eom::COORDINATES.join(", ")
+            },
             if values.is_empty() {
                 "none".to_string()
             } else {

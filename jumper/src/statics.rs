@@ -29,7 +29,8 @@ pub enum StaticsError {
     SingularActuatorMap,
     /// A pose angle is NaN or infinite (`joint` names it).
     NonFinitePose { joint: &'static str, value: f64 },
-    /// The torque of `joint` came out NaN or infinite (a passive torque overflowed).
+    /// The torque of `joint` came out NaN or infinite (a number of the body
+    /// or of a passive torque overflowed).
     NonFiniteTorque { joint: &'static str },
 }
 
@@ -46,7 +47,8 @@ impl fmt::Display for StaticsError {
             ),
             StaticsError::NonFiniteTorque { joint } => write!(
                 f,
-                "static initialization: the {joint} torque is not finite (a passive torque overflowed at this pose)"
+                "static initialization: the {joint} torque is not finite at this pose (a number \
+                 of the body, such as a [model] mass, or a passive torque overflowed)"
             ),
         }
     }

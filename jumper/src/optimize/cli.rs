@@ -332,11 +332,11 @@ fn text_report(output: &Path, config: &OptimizeSettings, r: &OptimizeResult) -> 
         v.joint_range
     ));
     t.push_str(&format!(
-        "evaluations          {} in {:.1} s; stopped: {}{}\n",
+        "evaluations          {} in {:.1} s; stopped: {} ({})\n",
         r.evaluations,
         r.seconds,
         r.stop,
-        if r.converged { " (converged)" } else { "" }
+        r.stop.describe()
     ));
     for p in &r.phases {
         t.push_str(&format!(

@@ -463,6 +463,23 @@ impl StopReason {
         }
     }
 
+    /// What the name means, for a report's reader.
+    pub fn describe(self) -> &'static str {
+        match self {
+            StopReason::Budget => "the time budget ran out",
+            StopReason::Evaluations => "the evaluation budget ran out",
+            StopReason::Stopped => "interrupted: Ctrl-C or Stop",
+            StopReason::Tolerance => "the best stopped improving beyond the tolerance",
+            StopReason::Stagnation => "no better point for many generations",
+            StopReason::IllConditioned => "the search distribution became ill-conditioned",
+            StopReason::Converged => "a local optimum to the tolerances",
+            StopReason::TrustRegion => "the trust region shrank: no better point within reach",
+            StopReason::Infeasible => "no point meets the constraints",
+            StopReason::EvaluationFailed => "a simulation failed",
+            StopReason::NothingFree => "nothing to optimize",
+        }
+    }
+
     /// Whether the phase ended by itself rather than by a budget or flag.
     pub fn converged(self) -> bool {
         matches!(
