@@ -194,7 +194,8 @@ pub fn run_init(args: &InitArgs) -> ExitCode {
             return fail(
                 EXIT_USAGE,
                 &format!(
-                    "--{flag} {deg}: a joint angle is between -{MAX_POSE_DEG} and {MAX_POSE_DEG} degrees"
+                    "--{flag} {}: a joint angle is between -{MAX_POSE_DEG} and {MAX_POSE_DEG} degrees",
+                    settings::readable(deg)
                 ),
             );
         }

@@ -180,10 +180,10 @@ fn run_eom(q: Option<&[f64]>, u: Option<&[f64]>, json: bool, settings: Option<&P
     };
     if let Some(i) = q.iter().position(|x| x.abs() > std::f64::consts::TAU) {
         eprintln!(
-            "warning: --q value {} is {} rad ({:.0} degrees): --q is in radians",
+            "warning: --q value {} is {} rad ({} degrees): --q is in radians",
             i + 1,
-            q[i],
-            q[i].to_degrees()
+            jumper::settings::readable(q[i]),
+            jumper::settings::readable(q[i].to_degrees().round())
         );
     }
     let report = jumper::report::EomReport::at(&model, &q, &u);

@@ -616,6 +616,16 @@ fn check_parameter(name: &str, value: f64) -> Result<(), Problem> {
     Ok(())
 }
 
+/// A number as a message shows it: in full up to a billion, in exponent
+/// form beyond (1e308 printed as all its 309 digits).
+pub fn readable(x: f64) -> String {
+    if x.is_finite() && x.abs() >= 1e9 {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
 /// How many times its model-file value a `[model]` length may be: no body
 /// is ten times the lab's, and a length beyond is centimetres typed into a
 /// table that takes metres (`l_shank = 43`).
@@ -786,8 +796,9 @@ impl fmt::Display for SettingsErrorKind {
             ),
             NotAJointAngle { key, found } => write!(
                 f,
-                "`{key}` is {found} degrees: a joint angle is between -{MAX_POSE_DEG} and \
-                 {MAX_POSE_DEG} degrees"
+                "`{key}` is {} degrees: a joint angle is between -{MAX_POSE_DEG} and \
+                 {MAX_POSE_DEG} degrees",
+                readable(*found)
             ),
             InvalidConstant { key, problem } => write!(f, "`{key}` {problem}"),
         }
