@@ -234,8 +234,11 @@ pub fn run_init(args: &InitArgs) -> ExitCode {
     match &args.output {
         Some(path) => match atomic::create_folder_of(path)
             .map_err(|e| format!("{}: cannot make its folder: {e}", path.display()))
-            .and_then(|()| settings.save(path).map_err(|e| e.to_string()))
-        {
+            .and_then(|()| {
+                settings
+                    .save_like(path, args.settings.as_ref())
+                    .map_err(|e| e.to_string())
+            }) {
             Ok(()) => {
                 let [t, a, k, h] = [
                     settings.controls.toe[0],

@@ -470,6 +470,17 @@ impl Settings {
     /// Saving over a settings file keeps its comments and layout: only the
     /// values that changed are rewritten ([`Settings::to_toml_text_like`]).
     pub fn save(&self, path: impl AsRef<Path>) -> Result<(), SettingsError> {
+        self.save_like(path, None::<&Path>)
+    }
+
+    /// [`Settings::save`], and a file not there yet takes `template`'s
+    /// layout (the settings file a best jump or a re-initialized pose came
+    /// from: its comments, its order, `30` kept as `30`).
+    pub fn save_like(
+        &self,
+        path: impl AsRef<Path>,
+        template: Option<impl AsRef<Path>>,
+    ) -> Result<(), SettingsError> {
         let path = path.as_ref();
         let origin = path.display().to_string();
         self.check()
@@ -477,10 +488,17 @@ impl Settings {
         // Only a regular file is read for its layout (a pipe would block);
         // anything else is written whole, and the write says what is wrong
         // with the path.
-        let old = atomic::target(path)
-            .ok()
-            .filter(|t| fs::metadata(t).is_ok_and(|m| m.is_file()))
-            .and_then(|t| fs::read_to_string(t).ok());
+        let layout_of = |p: &Path| {
+            atomic::target(p)
+                .ok()
+                .filter(|t| fs::metadata(t).is_ok_and(|m| m.is_file()))
+                .and_then(|t| fs::read_to_string(t).ok())
+        };
+        let old = match layout_of(path) {
+            Some(text) => Some(text),
+            None if !path.exists() => template.and_then(|t| layout_of(t.as_ref())),
+            None => None,
+        };
         let text = match old {
             Some(old) => self.to_toml_text_like(&old),
             None => self.to_toml_string(),

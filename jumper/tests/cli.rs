@@ -655,3 +655,30 @@ fn a_coarse_step_changes_the_files_not_the_report() {
     assert_eq!(times.len(), 3, "{times:?}");
     assert!(times[1].starts_with("0.25"), "{times:?}");
 }
+
+/// A new file written from a settings file (`init --settings`, `optimize
+/// -o`) takes that file's layout: its comments, and numbers spelt as the
+/// user spelt them where unchanged.
+#[test]
+fn a_new_file_takes_its_sources_layout() {
+    let dir = scratch("new-from-source");
+    let source = dir.join("mine.toml");
+    let text = std::fs::read_to_string(example("task7-ground-ligament"))
+        .unwrap()
+        .replace("duration = 0.5", "duration = 0.50  # my half second");
+    assert!(text.contains("0.50  # my half second"));
+    std::fs::write(&source, &text).unwrap();
+    let new = dir.join("again.toml");
+    run_ok([
+        "init",
+        "--settings",
+        source.to_str().unwrap(),
+        "--knee",
+        "85",
+        "-o",
+        new.to_str().unwrap(),
+    ]);
+    let saved = std::fs::read_to_string(&new).unwrap();
+    assert!(saved.contains("duration = 0.50  # my half second"), "{saved}");
+    assert_eq!(Settings::load(&new).unwrap().pose.knee, 85.0);
+}

@@ -468,7 +468,7 @@ impl JumperApp {
         }
         // No height in the message: during a run the best saved is the last
         // one sent (every 250 ms), which the progress's height may be ahead of.
-        match best.save(&path) {
+        match best.save_like(&path, self.current_file.as_ref()) {
             Ok(()) => self.info(format!(
                 "Saved the best jump so far to {}; the editor keeps its settings.",
                 path.display()
@@ -514,7 +514,8 @@ impl JumperApp {
             self.error("Save: type a file name into the Settings file field first.");
             return;
         };
-        match self.settings.save(&path) {
+        // Saved under a new name, the file keeps the loaded one's layout.
+        match self.settings.save_like(&path, self.current_file.as_ref()) {
             Ok(()) => {
                 self.baseline = self.settings.clone();
                 self.info(format!("Saved {}", path.display()));

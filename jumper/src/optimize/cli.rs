@@ -176,7 +176,7 @@ pub fn run_optimize(args: &OptimizeArgs) -> ExitCode {
     let stop = Arc::new(AtomicBool::new(false));
     stop_on_ctrl_c(&stop);
     let trace = std::env::var_os("JUMPER_OPTIMIZE_TRACE").is_some();
-    let mut saver = Saver::new(&output);
+    let mut saver = Saver::new(&output, &args.settings);
     let result = optimizer.run(&stop, |p| {
         if let Err(e) = saver.offer(p.best) {
             bar.suspend(|| eprintln!("warning: {e}"));
@@ -204,7 +204,11 @@ pub fn run_optimize(args: &OptimizeArgs) -> ExitCode {
     });
     bar.finish_and_clear();
 
-    if let Err(e) = result.best.settings.save(&output) {
+    if let Err(e) = result
+        .best
+        .settings
+        .save_like(&output, Some(&args.settings))
+    {
         let kept = if saver.saved_best.is_some() {
             format!(
                 " (it holds the best found {:.0} s into the run)",
@@ -361,6 +365,8 @@ fn text_report(output: &Path, config: &OptimizeSettings, r: &OptimizeResult) -> 
 /// so that an interrupted or crashed run leaves its best jump behind.
 struct Saver<'a> {
     path: &'a Path,
+    /// The input, whose layout a new output file takes.
+    template: &'a Path,
     started: Instant,
     last: Option<Instant>,
     /// The height and violation of the best last saved (none yet: `None`).
@@ -370,9 +376,10 @@ struct Saver<'a> {
 }
 
 impl<'a> Saver<'a> {
-    fn new(path: &'a Path) -> Self {
+    fn new(path: &'a Path, template: &'a Path) -> Self {
         Saver {
             path,
+            template,
             started: Instant::now(),
             last: None,
             saved_best: None,
@@ -392,7 +399,7 @@ impl<'a> Saver<'a> {
             return Ok(());
         }
         self.last = Some(Instant::now());
-        best.settings.save(self.path)?;
+        best.settings.save_like(self.path, Some(self.template))?;
         self.saved_best = Some(key);
         self.saved_at = self.started.elapsed().as_secs_f64();
         Ok(())
