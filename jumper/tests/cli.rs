@@ -679,6 +679,9 @@ fn a_new_file_takes_its_sources_layout() {
         new.to_str().unwrap(),
     ]);
     let saved = std::fs::read_to_string(&new).unwrap();
-    assert!(saved.contains("duration = 0.50  # my half second"), "{saved}");
+    assert!(
+        saved.contains("duration = 0.50  # my half second"),
+        "{saved}"
+    );
     assert_eq!(Settings::load(&new).unwrap().pose.knee, 85.0);
 }

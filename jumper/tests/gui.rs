@@ -1124,3 +1124,29 @@ fn the_export_row_fits_a_small_window() {
         button.max.x
     );
 }
+
+/// Typing `nan` into a drag field leaves its value (egui took it to the
+/// top of the range: a knee at 180 degrees).
+#[test]
+fn a_typed_nan_is_refused() {
+    let mut h = harness(JumperApp::new());
+    let knee = h.state().settings.pose.knee;
+    h.get_by_label("Knee angle").click();
+    h.run();
+    h.get_by_label("Knee angle").type_text("nan");
+    h.run();
+    h.key_press(egui::Key::Enter);
+    h.run();
+    assert_eq!(h.state().settings.pose.knee, knee);
+    h.get_by_label("Knee angle").click();
+    h.run();
+    h.get_by_label("Knee angle").type_text("75");
+    h.run();
+    h.key_press(egui::Key::Enter);
+    h.run();
+    assert_eq!(
+        h.state().settings.pose.knee,
+        75.0,
+        "a number typed is taken"
+    );
+}

@@ -63,6 +63,7 @@ impl JumperApp {
                     let label = ui.label(name);
                     ui.add(
                         DragValue::new(value)
+                            .custom_parser(super::finite_number)
                             .range(ANGLE_RANGE)
                             .speed(0.25)
                             .max_decimals(2)
@@ -212,6 +213,7 @@ impl JumperApp {
             ui.add_enabled(
                 !running,
                 DragValue::new(&mut budget)
+                    .custom_parser(super::finite_number)
                     .range(super::app::BUDGET_RANGE)
                     .speed(1.0)
                     .max_decimals(0),

@@ -27,6 +27,13 @@ pub mod sim_bridge;
 pub mod torque_editor;
 pub mod undo;
 
+/// The number typed into a drag field, if it is a finite one: egui takes
+/// `nan` to the top of the field's range (a knee at 180 degrees) and `inf`
+/// into a node; either is now refused and the field keeps its value.
+pub fn finite_number(text: &str) -> Option<f64> {
+    text.trim().parse::<f64>().ok().filter(|x| x.is_finite())
+}
+
 pub use app::{Action, JumperApp, Level, Mode, QuitState};
 
 use std::fmt;

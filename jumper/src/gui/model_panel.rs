@@ -138,6 +138,7 @@ impl JumperApp {
                     .add_enabled(
                         editable,
                         DragValue::new(&mut ms)
+                            .custom_parser(super::finite_number)
                             .range(MIN_TAU_MS..=1000.0)
                             .clamp_existing_to_range(false)
                             .speed(0.2)
@@ -170,6 +171,7 @@ fn drag_value<'a>(info: &ParamInfo, value: &'a mut f64) -> DragValue<'a> {
     let speed = info.default.abs().max(0.01) * 2e-3;
     // An out-of-range value from a file stays as it is until edited.
     let field = DragValue::new(value)
+        .custom_parser(super::finite_number)
         .speed(speed)
         .max_decimals(5)
         .clamp_existing_to_range(false);

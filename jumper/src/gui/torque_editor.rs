@@ -157,8 +157,14 @@ impl JumperApp {
             let label = ui.label("Selected node torque (N m)");
             let editable = self.curve_editable(j);
             let value = &mut self.settings.controls.curves_mut()[j][i];
-            ui.add_enabled(editable, DragValue::new(value).speed(1.0).max_decimals(3))
-                .labelled_by(label.id);
+            ui.add_enabled(
+                editable,
+                DragValue::new(value)
+                    .custom_parser(super::finite_number)
+                    .speed(1.0)
+                    .max_decimals(3),
+            )
+            .labelled_by(label.id);
         });
     }
 
