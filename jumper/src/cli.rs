@@ -333,7 +333,12 @@ pub fn run_simulate(args: &SimulateArgs) -> ExitCode {
         ..SimOptions::default()
     };
     // The options are the command line's, not the file's: no file name.
-    if let Err(e) = simulate::check_options(&options, settings.controls.duration) {
+    // Checked with `--step` itself, which the files' run uses.
+    let file_options = SimOptions {
+        output_step: args.step,
+        ..options.clone()
+    };
+    if let Err(e) = simulate::check_options(&file_options, settings.controls.duration) {
         return fail(
             EXIT_USAGE,
             &format!(
@@ -369,18 +374,18 @@ pub fn run_simulate(args: &SimulateArgs) -> ExitCode {
     let mut files = Vec::new();
     let write_error = args.out.as_ref().and_then(|dir| {
         // A coarser time series is the same motion sampled at its own step
-        // (Radau's steps do not depend on the output times).
-        let coarse = (args.step > report_step).then(|| {
-            let options = SimOptions {
-                output_step: args.step,
-                ..options.clone()
-            };
-            match simulate::simulate_jumper(&jumper, &options) {
-                Ok(r) => r,
-                Err(e) => e.partial.map_or_else(|| result.clone(), |p| *p),
-            }
-        });
-        write_outputs(dir, coarse.as_ref().unwrap_or(&result), &mut files).err()
+        // (Radau's steps do not depend on the output times); its failure
+        // is the report's failure, with the part before it.
+        if args.step <= report_step {
+            return write_outputs(dir, &result, &mut files).err();
+        }
+        match simulate::simulate_jumper(&jumper, &file_options) {
+            Ok(r) => write_outputs(dir, &r, &mut files).err(),
+            Err(SimError {
+                partial: Some(p), ..
+            }) => write_outputs(dir, &p, &mut files).err(),
+            Err(e) => Some(format!("the time series at --step {}: {e}", args.step)),
+        }
     });
     // A warning, not a clamp: the jump is simulated with the torques as given.
     let excursions = envelope::check(&settings, &result.samples);

@@ -488,11 +488,13 @@ impl Settings {
         // Only a regular file is read for its layout (a pipe would block);
         // anything else is written whole, and the write says what is wrong
         // with the path.
+        // Read through links (`metadata` follows them); a read-only
+        // template still gives its layout.
         let layout_of = |p: &Path| {
-            atomic::target(p)
-                .ok()
-                .filter(|t| fs::metadata(t).is_ok_and(|m| m.is_file()))
-                .and_then(|t| fs::read_to_string(t).ok())
+            fs::metadata(p)
+                .is_ok_and(|m| m.is_file())
+                .then(|| fs::read_to_string(p).ok())
+                .flatten()
         };
         let old = match layout_of(path) {
             Some(text) => Some(text),
@@ -612,11 +614,12 @@ fn check_parameter(name: &str, value: f64) -> Result<(), Problem> {
             "model",
             name,
             &format!(
-                "is {:.0} times the model file's {} m: [model] lengths are in metres \
-                 ({value} cm would be {})",
-                value / info.default,
+                "is {} times the model file's {} m: [model] lengths are in metres \
+                 ({} cm would be {})",
+                readable((value / info.default).round()),
                 info.default,
-                value / 100.0
+                readable(value),
+                readable(value / 100.0)
             ),
         ));
     }
@@ -626,7 +629,8 @@ fn check_parameter(name: &str, value: f64) -> Result<(), Problem> {
             name,
             &format!(
                 "is more than a full turn: [model] angles are in radians \
-                 ({value} degrees would be {:.4})",
+                 ({} degrees would be {:.4})",
+                readable(value),
                 value.to_radians()
             ),
         ));

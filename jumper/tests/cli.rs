@@ -654,6 +654,11 @@ fn a_coarse_step_changes_the_files_not_the_report() {
         .collect();
     assert_eq!(times.len(), 3, "{times:?}");
     assert!(times[1].starts_with("0.25"), "{times:?}");
+    // The step itself is still checked (the report's 1 ms hid a NaN).
+    for bad in ["nan", "inf", "-1"] {
+        let out = run(["simulate", "--settings", &settings, "--step", bad]);
+        assert_eq!(out.status.code(), Some(2), "--step {bad}");
+    }
 }
 
 /// A new file written from a settings file (`init --settings`, `optimize

@@ -374,6 +374,16 @@ fn an_integration_failure_shows_a_message() {
             .is_some_and(|r| r.duration() == 0.5)
     );
     assert!(h.query_by_label_contains("PARTIAL RUN").is_some());
+    // A partial run is neither pinned nor exported as a report.
+    assert!(h.get_by_label("Pin run").accesskit_node().is_disabled());
+    let dir = tempfile::tempdir().unwrap();
+    let image = dir.path().join("partial.png");
+    h.state_mut().export_field = image.display().to_string();
+    h.run();
+    h.get_by_label("Export report PNG").scroll_to_me();
+    h.run();
+    click(&mut h, "Export report PNG");
+    assert!(!image.exists(), "no report image of a partial run");
     // And undo brings the jumper back.
     click(&mut h, "Undo");
     assert!(h.state().sim_error.is_none());

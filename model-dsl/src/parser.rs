@@ -108,10 +108,8 @@ fn non_si_word(unit: &str) -> Option<(&'static str, f64, &'static str)> {
 /// How `default` in the non-SI `unit` reads in SI: the number itself when
 /// the unit is that one word (`48.5 cm is 0.485 [m]`), else one of the word.
 fn si_hint(default: f64, unit: &str, (word, factor, si): (&str, f64, &str)) -> String {
-    let number = |x: f64| {
-        let s = format!("{x:.6}");
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
-    };
+    // Six significant digits, never rounded to 0 (0.0001 mm is 1e-7 m).
+    let number = |x: f64| format!("{}", format!("{x:.5e}").parse::<f64>().unwrap_or(x));
     let x = if unit.trim() == word { default } else { 1.0 };
     format!("{} {word} is {} [{si}]", number(x), number(x * factor))
 }

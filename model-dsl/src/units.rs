@@ -109,15 +109,22 @@ fn ascii_powers(unit: &str) -> String {
     out
 }
 
+/// The largest power a factor may have (`m^2147483647` overflowed the sum).
+const MAX_POWER: i32 = 64;
+
 /// One factor: its unit word's base powers and its power.
 fn factor_powers(factor: &str) -> Option<(Powers, i32)> {
     let split = factor
         .find(|c: char| !c.is_ascii_alphabetic())
         .unwrap_or(factor.len());
-    let power = match factor.split_at(split) {
+    let power: i32 = match factor.split_at(split) {
         (_, "") => 1,
         (_, rest) => rest.strip_prefix('^').unwrap_or(rest).parse().ok()?,
     };
+    // No unit has such powers; the sums below stay far from overflow.
+    if power.abs() > MAX_POWER {
+        return None;
+    }
     let word = &factor[..split];
     Some((base_unit(word)?, power))
 }
@@ -169,7 +176,20 @@ mod tests {
     #[test]
     fn other_units_and_unreadable_ones_are_other() {
         for unit in [
-            "", "N m", "m/s", "s", "deg", "cm", "kg m^x", "m/", "/s", "m^2", "1/s", "kg^",
+            "",
+            "N m",
+            "m/s",
+            "s",
+            "deg",
+            "cm",
+            "kg m^x",
+            "m/",
+            "/s",
+            "m^2",
+            "1/s",
+            "kg^",
+            "m^2147483647 m",
+            "/m^-2147483648",
         ] {
             assert_eq!(Quantity::of_unit(unit), Quantity::Other, "{unit:?}");
         }

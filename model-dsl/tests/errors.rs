@@ -491,9 +491,16 @@ fn a_unit_that_is_not_si_is_an_error() {
     // The hint converts the number itself when it can: 157 degrees is not 48.5 cm.
     let angle = format!("{HEAD}parameter phi = 157 [deg]\n{A}{JA}");
     assert!(
-        all(&angle)[0].ends_with("(157 deg is 2.740167 [rad])"),
+        all(&angle)[0].ends_with("(157 deg is 2.74017 [rad])"),
         "{:?}",
         all(&angle)
+    );
+    // A small number is not rounded to 0.
+    let tiny = format!("{HEAD}parameter gap = 0.0001 [mm]\n{A}{JA}");
+    assert!(
+        all(&tiny)[0].ends_with("(0.0001 mm is 0.0000001 [m])"),
+        "{:?}",
+        all(&tiny)
     );
     let si = format!("{HEAD}parameter i = 1 [kg m^2]\nparameter w = 2 [rad/s]\n{A}{JA}");
     assert!(parse(&si, "t.model").is_ok());

@@ -300,8 +300,11 @@ impl JumperApp {
                 self.run = Some(run);
             }
             Err(sim_bridge::Failed { message, partial }) => {
-                // Said again at every press of Simulate, not only when new.
-                self.error(format!("Simulation failed: {message}"));
+                // Said when new, not at every frame of a drag (a press of
+                // Simulate says it again).
+                if self.sim_error.as_deref() != Some(message.as_str()) {
+                    self.error(format!("Simulation failed: {message}"));
+                }
                 self.sim_error = Some(message);
                 // The last complete run is the faint one; the motion up to
                 // the failure, if any, is shown (the report says partial).
@@ -367,7 +370,11 @@ impl JumperApp {
             }
             Action::Simulate => {
                 self.resimulate();
-                if let Some(run) = &self.run {
+                // A press says how it went, failure or not (an edit's
+                // re-simulation says a failure only when it is new).
+                if let Some(e) = self.sim_error.clone() {
+                    self.error(format!("Simulation failed: {e}"));
+                } else if let Some(run) = &self.run {
                     let text = format!(
                         "Simulated {:.2} s in {:.2} ms: jump height {:.3} m.",
                         run.duration(),
@@ -413,7 +420,9 @@ impl JumperApp {
                 self.apply_edit(self.settings.with_curve_locked(j, locked))
             }
             Action::PinRun => {
-                if let Some(run) = &self.run {
+                if !self.run_was_complete {
+                    self.error("Pin run: the last simulation failed; pin a complete run.");
+                } else if let Some(run) = &self.run {
                     self.pinned = Some(run.clone());
                     self.info("Run pinned: drawn faintly for comparison.");
                 }
@@ -534,8 +543,12 @@ impl JumperApp {
         };
         match Settings::load(&path) {
             Ok(s) => {
-                // Load is an undoable edit: unsaved work is one Undo away.
-                let unsaved = self.settings != self.baseline;
+                // Load is an undoable edit: unsaved work is one Undo away
+                // (when the load changes anything, and Undo is not held
+                // by a running optimization).
+                let unsaved = self.settings != self.baseline
+                    && s != self.settings
+                    && !self.optimization.running;
                 self.apply_edit(s);
                 self.forget_best();
                 // Switching activation on again starts from this file's
@@ -698,7 +711,10 @@ impl JumperApp {
                     self.queue(Action::UnpinRun);
                 }
             } else if ui
-                .add_enabled(self.run.is_some(), egui::Button::new("Pin run"))
+                .add_enabled(
+                    self.run.is_some() && self.run_was_complete,
+                    egui::Button::new("Pin run"),
+                )
                 .on_hover_text("Keep this run drawn faintly for comparison")
                 .clicked()
             {

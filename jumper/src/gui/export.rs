@@ -41,6 +41,14 @@ impl JumperApp {
             self.error("Export: no simulation result to export.");
             return;
         };
+        // The report image has no place to say a run is partial.
+        if self.sim_error.is_some() && !self.showing_best() {
+            self.error(
+                "Export: the last simulation failed; the report image is of complete runs \
+                 (Undo, or edit the torques, first).",
+            );
+            return;
+        }
         let file = if self.showing_best() {
             "the optimizer's best jump (not yet in the editor)".to_string()
         } else {

@@ -31,7 +31,13 @@ pub mod undo;
 /// `nan` to the top of the field's range (a knee at 180 degrees) and `inf`
 /// into a node; either is now refused and the field keeps its value.
 pub fn finite_number(text: &str) -> Option<f64> {
-    text.trim().parse::<f64>().ok().filter(|x| x.is_finite())
+    // As egui's own parser: spaces inside (`1 234`) and the Unicode minus.
+    let text: String = text
+        .chars()
+        .filter(|c| !c.is_whitespace())
+        .map(|c| if c == '\u{2212}' { '-' } else { c })
+        .collect();
+    text.parse::<f64>().ok().filter(|x| x.is_finite())
 }
 
 pub use app::{Action, JumperApp, Level, Mode, QuitState};
