@@ -54,6 +54,12 @@ enum Command {
         smoke_seconds: Option<f64>,
     },
     /// Simulate a settings file over its duration and print the summary.
+    #[command(
+        after_help = "Exit status: 0 the simulation ran to its end (whatever its verdict); \
+                            1 it failed part-way (the PARTIAL RUN report and files hold the \
+                            motion up to the failure); 2 unusable input (a settings file or an \
+                            option), or an output that cannot be written."
+    )]
     Simulate(jumper::cli::SimulateArgs),
     /// Write a statically initialized settings file: every control node set
     /// to the torque that holds the pose still (the lab's Initialize button).

@@ -416,6 +416,16 @@ fn pose_angles_are_labelled_and_initialize_uses_them() {
     let bw = h.state().run.as_ref().unwrap().summary.body_weight;
     assert!((fnorm - bw).abs() < 0.5, "static at the new pose: {fnorm}");
     assert!(h.query_by_label(HINT).is_none(), "initialized");
+    // Again changes nothing, records nothing, and says so.
+    let steps = h.state().history.undo_len();
+    click(&mut h, "Initialize");
+    let said = h.state().last_message().map(|m| m.text.clone());
+    assert!(
+        said.as_deref()
+            .is_some_and(|t| t.starts_with("Already initialized")),
+        "{said:?}"
+    );
+    assert_eq!(h.state().history.undo_len(), steps);
     // The ligaments act at this pose: the hold is stale again.
     click(&mut h, "Ligament");
     assert!(

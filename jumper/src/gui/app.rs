@@ -361,6 +361,11 @@ impl JumperApp {
                     return;
                 }
                 match sim_bridge::initialize(&self.settings) {
+                    // Nothing recorded, so say so: the next Undo undoes
+                    // the edit before.
+                    Ok(s) if s == self.settings => {
+                        self.info("Already initialized: the static torques hold the pose still.")
+                    }
                     Ok(s) => {
                         self.apply_edit(s);
                         self.info("Initialized: static torques hold the pose still.");

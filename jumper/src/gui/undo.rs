@@ -47,6 +47,11 @@ impl<T: Clone + PartialEq> History<T> {
         Some(next)
     }
 
+    /// How many edits Undo can take back.
+    pub fn undo_len(&self) -> usize {
+        self.undo.len()
+    }
+
     pub fn can_undo(&self) -> bool {
         !self.undo.is_empty()
     }

@@ -455,10 +455,22 @@ pub fn likely_cause(settings: &Settings, error: &SimError) -> Option<String> {
         return None;
     }
     let ratio = |n: &NodeBeyondPeak| n.torque.abs() / n.peak;
-    nodes_beyond_peak(settings)
+    let causes: Vec<NodeBeyondPeak> = nodes_beyond_peak(settings)
         .into_iter()
-        .max_by(|a, b| ratio(a).total_cmp(&ratio(b)))
         .filter(|n| ratio(n) >= LIKELY_CAUSE_RATIO)
+        .collect();
+    // A node after the failure, beyond the next one, did not cause it
+    // (a run failing at 0.15 s blamed the node at 0.5 s).
+    let spacing = settings.controls.duration / (crate::settings::NODES - 1) as f64;
+    let acted = |n: &&NodeBeyondPeak| n.time <= error.t + spacing;
+    let worst = |nodes: Vec<&NodeBeyondPeak>| {
+        nodes
+            .into_iter()
+            .max_by(|a, b| ratio(a).total_cmp(&ratio(b)))
+            .cloned()
+    };
+    worst(causes.iter().filter(acted).collect())
+        .or_else(|| worst(causes.iter().collect()))
         .map(|n| format!("likely cause: {}", n.describe()))
 }
 
@@ -528,6 +540,23 @@ mod tests {
         // A failure of the options is not the torques'.
         let options = SimError::new(SimErrorKind::InvalidOptions("rtol".into()), 0.0);
         assert!(likely_cause(&s, &options).is_none());
+        assert!(
+            cause.starts_with("likely cause: hip node 5 of 10"),
+            "{cause}"
+        );
+        // Of two typos, the one before the failure is its cause, though
+        // the later one is the larger.
+        s.controls.knee[1] = 12.0 * knee_extension;
+        let early = likely_cause(&s, &failed).expect("a cause");
+        assert!(
+            early.starts_with("likely cause: knee node 2 of 10"),
+            "{early}"
+        );
+        let late = SimError::new(
+            SimErrorKind::Integration(integrators::FailureKind::NonFinite),
+            0.3,
+        );
+        let cause = likely_cause(&s, &late).expect("a cause");
         assert!(
             cause.starts_with("likely cause: hip node 5 of 10"),
             "{cause}"
