@@ -496,7 +496,26 @@ impl Settings {
                 .then(|| fs::read_to_string(p).ok())
                 .flatten()
         };
-        let old = match layout_of(path) {
+        let own = layout_of(path);
+        // `-o README.md` or a typo'd name of another file: not a settings
+        // file's to replace (an empty one, or a broken settings file, is).
+        if let Some(text) = &own
+            && !text.trim().is_empty()
+            && !text.contains("jumper-settings/")
+        {
+            return Err(SettingsError::new(
+                &origin,
+                SettingsErrorKind::Io {
+                    action: "replace",
+                    source: std::io::Error::new(
+                        std::io::ErrorKind::AlreadyExists,
+                        "it exists and is no jumper settings file (no `format = \"jumper-settings/1\"`): \
+                         not replaced",
+                    ),
+                },
+            ));
+        }
+        let old = match own {
             Some(text) => Some(text),
             None if !path.exists() => template.and_then(|t| layout_of(t.as_ref())),
             None => None,
@@ -1542,20 +1561,24 @@ hip   = [100, 100, 100, 100, 100, 100, 100, 100, 100, 100]
         assert_eq!(fs::read_to_string(&path).unwrap(), expect);
     }
 
-    /// Over a file that is not a settings file (or not TOML) a save writes
-    /// the settings' own text, comments and all.
+    /// Over a settings file that is no longer TOML a save writes the
+    /// settings' own text, comments and all; a file that is no settings
+    /// file at all (someone's config) is not replaced.
     #[test]
     fn saving_over_another_file_writes_fresh_text() {
         let dir = scratch_dir("fresh");
-        for old in ["[pose\nnot toml", "# someone's config\n[pose]\nankle = 3\n"] {
-            let path = dir.join("other.toml");
-            fs::write(&path, old).unwrap();
-            awkward_settings().save(&path).unwrap();
-            assert_eq!(
-                fs::read_to_string(&path).unwrap(),
-                awkward_settings().to_toml_string()
-            );
-        }
+        let path = dir.join("other.toml");
+        fs::write(&path, "format = \"jumper-settings/1\"\n[pose\nnot toml").unwrap();
+        awkward_settings().save(&path).unwrap();
+        assert_eq!(
+            fs::read_to_string(&path).unwrap(),
+            awkward_settings().to_toml_string()
+        );
+        let config = "# someone's config\n[pose]\nankle = 3\n";
+        fs::write(&path, config).unwrap();
+        let e = awkward_settings().save(&path).unwrap_err();
+        assert!(e.to_string().contains("no jumper settings file"), "{e}");
+        assert_eq!(fs::read_to_string(&path).unwrap(), config);
     }
 
     #[cfg(unix)]

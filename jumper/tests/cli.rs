@@ -690,3 +690,21 @@ fn a_new_file_takes_its_sources_layout() {
     );
     assert_eq!(Settings::load(&new).unwrap().pose.knee, 85.0);
 }
+
+/// `-o` onto a file that is no settings file (a slip of the name) leaves
+/// it alone; an empty file is fine to fill.
+#[test]
+fn another_kind_of_file_is_not_replaced() {
+    let dir = scratch("not-settings");
+    let notes = dir.join("notes.txt");
+    std::fs::write(&notes, "my notes\n").unwrap();
+    let out = run(["init", "-o", notes.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no jumper settings file"), "{err}");
+    assert_eq!(std::fs::read_to_string(&notes).unwrap(), "my notes\n");
+    let empty = dir.join("empty.toml");
+    std::fs::write(&empty, "").unwrap();
+    run_ok(["init", "-o", empty.to_str().unwrap()]);
+    assert!(Settings::load(&empty).is_ok());
+}
