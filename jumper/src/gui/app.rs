@@ -140,8 +140,6 @@ pub struct JumperApp {
     pub pinned: Option<Run>,
     /// Why the last simulation failed, if it did.
     pub sim_error: Option<String>,
-    /// Whether `run` is a whole simulation (not the part before a failure).
-    run_was_complete: bool,
     pub messages: Vec<Message>,
     pub history: History<Settings>,
     pub anim: Animation,
@@ -201,7 +199,6 @@ impl JumperApp {
             previous: None,
             pinned: None,
             sim_error: None,
-            run_was_complete: false,
             messages: Vec::new(),
             history: History::default(),
             anim: Animation {
@@ -285,6 +282,11 @@ impl JumperApp {
         self.pending.push(action);
     }
 
+    /// Whether `run` is a whole simulation, not the part before a failure.
+    fn run_is_complete(&self) -> bool {
+        self.sim_error.is_none()
+    }
+
     /// Re-simulates the current settings; a failure is kept as a message,
     /// never a panic.
     pub fn resimulate(&mut self) {
@@ -292,7 +294,6 @@ impl JumperApp {
         match sim_bridge::simulate(&self.settings) {
             Ok(run) => {
                 self.sim_error = None;
-                self.run_was_complete = true;
                 let tf = run.duration();
                 if self.anim.time > tf {
                     self.anim.time = tf;
@@ -305,13 +306,12 @@ impl JumperApp {
                 if self.sim_error.as_deref() != Some(message.as_str()) {
                     self.error(format!("Simulation failed: {message}"));
                 }
-                self.sim_error = Some(message);
                 // The last complete run is the faint one; the motion up to
                 // the failure, if any, is shown (the report says partial).
-                if let Some(run) = self.run.take().filter(|_| self.run_was_complete) {
+                if let Some(run) = self.run.take().filter(|_| self.run_is_complete()) {
                     self.previous = Some(run);
                 }
-                self.run_was_complete = false;
+                self.sim_error = Some(message);
                 if let Some(run) = &partial {
                     self.anim.time = self.anim.time.min(run.duration());
                 }
@@ -329,7 +329,7 @@ impl JumperApp {
         if before.same_motion(&self.settings) {
             return;
         }
-        if let Some(run) = self.run.as_ref().filter(|_| self.run_was_complete) {
+        if let Some(run) = self.run.as_ref().filter(|_| self.run_is_complete()) {
             self.previous = Some(run.clone());
         }
     }
@@ -425,7 +425,7 @@ impl JumperApp {
                 self.apply_edit(self.settings.with_curve_locked(j, locked))
             }
             Action::PinRun => {
-                if !self.run_was_complete {
+                if !self.run_is_complete() {
                     self.error("Pin run: the last simulation failed; pin a complete run.");
                 } else if let Some(run) = &self.run {
                     self.pinned = Some(run.clone());
@@ -717,7 +717,7 @@ impl JumperApp {
                 }
             } else if ui
                 .add_enabled(
-                    self.run.is_some() && self.run_was_complete,
+                    self.run.is_some() && self.run_is_complete(),
                     egui::Button::new("Pin run"),
                 )
                 .on_hover_text("Keep this run drawn faintly for comparison")
