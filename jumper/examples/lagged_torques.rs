@@ -2,70 +2,58 @@
 //! follows its curve with a first-order lag, `T' = (T_curve(t) - T) / tau`.
 //!
 //! The pattern for any model with states of its own (activation, Hill-type
-//! muscles): the state is the jumper's `(q, u)` followed by the model's;
-//! the right-hand side asks the jumper for the accelerations under the
-//! model's torques ([`Jumper::accelerations_under`]); the lab's driver kit
-//! in [`jumper::simulate`] integrates it with the lab's integrators,
-//! tolerances, take-off and joint-limit events, and turns the solution into
-//! the lab's samples and summary (jump height, forces, limits), as
-//! `jumper simulate` reports them. `jumper::activation` is the full-size
-//! instance of the same pattern.
+//! muscles): implement [`ActuatorModel`] (the torques the model's states
+//! give, and the states' rates), and [`actuator::simulate_actuated`]
+//! integrates the jumper's `(q, u)` followed by the model's states with the
+//! lab's integrators, tolerances, take-off and joint-limit events, and
+//! turns the solution into the lab's samples and summary (jump height,
+//! forces, limits), as `jumper simulate` reports them, with the model's
+//! states as extra columns. `jumper::activation` is the full-size instance
+//! of the same pattern.
 //!
 //! `cargo run --release -p jumper --example lagged_torques -- SETTINGS.toml [TAU_MS]`
 
-use integrators::{Direction, Event, OdeProblem, Output};
-use jumper::settings::Settings;
-use jumper::simulate::{self, Joints, Jumper, NY, Sample, SimError, SimOptions, SimResult, State};
-use jumper::summary;
-use nalgebra::{Const, SVector};
+use jumper::actuator::{self, ActuatorModel};
+use jumper::settings::{CURVES, Settings};
+use jumper::simulate::{self, Joints, Jumper, NY, SimError, SimOptions, SimResult};
 
 /// States: the jumper's eight, then the four lagged torques.
 pub const N: usize = NY + 4;
-pub type LaggedState = SVector<f64, N>;
 
-/// The jumper with lagged actuators.
-pub struct Lagged<'a> {
-    pub jumper: &'a Jumper,
+/// Torques that lag their curves by a time constant.
+pub struct Lagged {
     /// Time constant of the lag, s.
     pub tau: f64,
 }
 
-impl Lagged<'_> {
-    /// The jumper's part of a state.
-    pub fn skeleton(y: &LaggedState) -> State {
-        y.fixed_rows::<NY>(0).into_owned()
+impl ActuatorModel<N> for Lagged {
+    fn state_names(&self) -> Vec<String> {
+        CURVES.iter().map(|j| format!("T_lagged_{j}")).collect()
     }
 
-    /// The actuator torques of a state.
-    pub fn torques(y: &LaggedState) -> Joints {
-        y.fixed_rows::<4>(NY).into_owned()
+    /// The torques at their curves' first values: a statically
+    /// initialized file starts still.
+    fn initial_state(&self, jumper: &Jumper, own: &mut [f64]) {
+        own.copy_from_slice(jumper.actuator_torques(0.0).as_slice());
     }
 
-    /// At rest in the settings' pose, the torques at their curves' first
-    /// values: a statically initialized file starts still.
-    pub fn initial_state(&self) -> LaggedState {
-        let mut y = LaggedState::zeros();
-        y.fixed_rows_mut::<NY>(0)
-            .copy_from(&self.jumper.initial_state());
-        y.fixed_rows_mut::<4>(NY)
-            .copy_from(&self.jumper.actuator_torques(0.0));
-        y
-    }
-}
-
-impl OdeProblem<Const<N>> for Lagged<'_> {
-    fn dim(&self) -> Const<N> {
-        Const
+    /// The lagged torques are the states.
+    fn torques(&self, _jumper: &Jumper, _t: f64, _qu: (&Joints, &Joints), own: &[f64]) -> Joints {
+        Joints::from_column_slice(own)
     }
 
-    fn rhs(&mut self, t: f64, y: &LaggedState, dy: &mut LaggedState) {
-        let (q, u) = simulate::split(&Self::skeleton(y));
-        let torque = Self::torques(y);
-        let udot = self.jumper.accelerations_under(&q, &u, &torque);
-        let lag = (self.jumper.actuator_torques(t) - torque) / self.tau;
-        dy.fixed_rows_mut::<4>(0).copy_from(&u);
-        dy.fixed_rows_mut::<4>(4).copy_from(&udot);
-        dy.fixed_rows_mut::<4>(NY).copy_from(&lag);
+    fn rates(
+        &self,
+        jumper: &Jumper,
+        t: f64,
+        _qu: (&Joints, &Joints),
+        own: &[f64],
+        rates: &mut [f64],
+    ) {
+        let curves = jumper.actuator_torques(t);
+        for j in 0..4 {
+            rates[j] = (curves[j] - own[j]) / self.tau;
+        }
     }
 }
 
@@ -76,47 +64,7 @@ pub fn simulate_lagged(
     tau: f64,
     options: &SimOptions,
 ) -> Result<SimResult, SimError> {
-    let duration = jumper.duration();
-    simulate::check_options(options, duration)?;
-    let mut ode = Lagged { jumper, tau };
-    let y0 = ode.initial_state();
-    let limits = summary::limit_checks(jumper.passive());
-    // Event 0 is the take-off, then the joint limits, as the summary expects.
-    let mut events = Vec::with_capacity(1 + limits.len());
-    events.push(Event::new(
-        |_t, y: &LaggedState| jumper.normal_force_under(&Lagged::skeleton(y), &Lagged::torques(y)),
-        Direction::Falling,
-        false,
-    ));
-    simulate::push_limit_events(&mut events, &limits);
-    let output = Output::Times(simulate::output_times(duration, options.output_step));
-    let (outcome, _) = simulate::integrate(
-        jumper,
-        &mut ode,
-        y0,
-        options,
-        simulate::radau_structure(),
-        output,
-        &mut events,
-    )?;
-    let result = |solution: &integrators::Solution<Const<N>>| {
-        let samples = solution
-            .t
-            .iter()
-            .zip(&solution.y)
-            .map(|(&t, y)| Sample::under(jumper, t, &Lagged::skeleton(y), Lagged::torques(y)))
-            .collect();
-        simulate::result_of_samples(jumper, options, &limits, samples, solution, None)
-    };
-    match outcome {
-        Ok(solution) => Ok(result(&solution)),
-        Err(failure) => {
-            let kind = simulate::failure_kind(failure.kind, None);
-            let mut error = SimError::new(kind, failure.t);
-            error.partial = Some(Box::new(result(&failure.partial)));
-            Err(error)
-        }
-    }
+    actuator::simulate_actuated(jumper, &Lagged { tau }, options)
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

@@ -38,13 +38,16 @@
 //! high excitation, so the same curve with larger peaks (smaller `x`) lags
 //! more.
 //!
-//! What it shows about the design: the eight activations are states next to
-//! the jumper's eight, in one [`OdeProblem`] whose skeleton is the lab's
+//! What it shows about the design: [`ActivatedJumper`] is an
+//! [`ActuatorModel`] ([`crate::actuator`]) whose eight activations are
+//! states next to the jumper's eight; the lab's skeleton
 //! ([`Jumper::accelerations_under`]: the generated equations, the passive
-//! torques, the SPD solve), and the project's Radau integrates them (fast
-//! activation makes them stiff).
-//! A Hill-type muscle (seed Eq. 2) adds its fibre lengths as states the same
-//! way, with its tendon force times a moment arm in place of `P a`.
+//! torques, the SPD solve) and the lab's driver
+//! ([`actuator::simulate_actuated`]) do the rest, and the project's Radau
+//! integrates them (fast activation makes them stiff).
+//! A Hill-type muscle (seed Eq. 2) is another `ActuatorModel`, with its
+//! fibre lengths as states and its tendon force times a moment arm in
+//! place of `P a`.
 //!
 //! A settings file switches it on with an `[activation]` table
 //! ([`ActivationSettings`]); [`crate::simulate::simulate_jumper`] then
@@ -52,19 +55,17 @@
 //! the lab's samples and summary, with the activations' torques as the
 //! actuator torques.
 
-use integrators::{
-    Atol, Direction, Event, FailureKind, Method, OdeProblem, Options, Output, RadauConfig,
-    solve_ivp,
-};
-use nalgebra::{Const, SVector};
+use integrators::{Atol, FailureKind, Method, Options, Output, solve_ivp};
+use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
 
+use crate::actuator::{self, Actuated, ActuatorModel, ModelSeries};
 use crate::eom::NQ;
 use crate::optimize::envelope::Envelopes;
 use crate::passive::InvalidConstant;
-use crate::simulate::{Joints, NY, NonFiniteTorque, Sample, State, split};
-use crate::simulate::{Jumper, SimError, SimErrorKind, SimOptions, SimResult};
-use crate::{statics, summary};
+use crate::simulate::{Joints, Jumper, NY, SimError, SimErrorKind, SimOptions, SimResult};
+use crate::simulate::{State, split};
+use crate::statics;
 
 /// States: q and u (as [`State`]), then the extensor activations of the
 /// four joints, then the flexor activations.
@@ -300,9 +301,17 @@ impl PeakTorques {
     /// extension): `a_ext P_ext s_ext(w) - a_flex P_flex s_flex(w)` at the
     /// joint speeds of `y`.
     pub fn torques(&self, y: &ActivatedState) -> Joints {
+        let u = y.fixed_rows::<NQ>(NQ).into_owned();
+        self.torques_of(&u, actuator::own(y))
+    }
+
+    /// The joint torques of activations `a = (extensors, flexors)` at joint
+    /// speeds `u` (N m, positive in extension).
+    #[inline]
+    pub fn torques_of(&self, u: &Joints, a: &[f64]) -> Joints {
         Joints::from_fn(|j, _| {
-            let (ext, flex) = self.maxima(j, y[NQ + j]);
-            ext * y[NY + j] - flex * y[NY + NQ + j]
+            let (ext, flex) = self.maxima(j, u[j]);
+            ext * a[j] - flex * a[NQ + j]
         })
     }
 
@@ -336,8 +345,6 @@ pub struct ActivatedJumper<'a> {
     /// The activations that give them at rest, `(extensors, flexors)`
     /// ([`ActivatedJumper::initial_state`]).
     at_rest: (Joints, Joints),
-    /// The first non-finite torque met, to explain a failed integration.
-    nonfinite: Option<NonFiniteTorque>,
 }
 
 impl<'a> ActivatedJumper<'a> {
@@ -362,7 +369,6 @@ impl<'a> ActivatedJumper<'a> {
             isometric,
             holding,
             at_rest: fractions_at_rest(&holding, &isometric),
-            nonfinite: None,
         })
     }
 
@@ -374,7 +380,7 @@ impl<'a> ActivatedJumper<'a> {
     /// The times where an excitation has a kink: a curve crosses 0 (one
     /// generator's excitation leaves 0, the other's reaches it) or a
     /// generator's maximum at rest (its excitation saturates at 1), in
-    /// order. Radau ends its steps there ([`RadauConfig::breakpoints`]):
+    /// order. Radau ends its steps there ([`integrators::RadauConfig::breakpoints`]):
     /// a step across a kink is rejected, often more than once.
     pub fn excitation_breakpoints(&self) -> Vec<f64> {
         let controls = self.jumper.controls();
@@ -437,66 +443,68 @@ impl<'a> ActivatedJumper<'a> {
         self.peaks.torques(y)
     }
 
-    /// The first torque that was not finite in a right-hand side so far.
-    pub fn nonfinite(&self) -> Option<NonFiniteTorque> {
-        self.nonfinite
-    }
-
     /// The skeleton's part of a state (q, then u).
     pub fn skeleton(y: &ActivatedState) -> State {
-        y.fixed_rows::<NY>(0).into_owned()
+        actuator::skeleton(y)
     }
 }
 
-impl OdeProblem<Const<N_STATES>> for ActivatedJumper<'_> {
-    fn dim(&self) -> Const<N_STATES> {
-        Const
+/// The activations as an actuator model: its states are the extensor
+/// activations, then the flexor activations; its series adds the
+/// excitations before them ([`csv_header`]).
+impl ActuatorModel<N_STATES> for ActivatedJumper<'_> {
+    fn state_names(&self) -> Vec<String> {
+        names(&["a_ext", "a_flex"])
     }
 
-    fn rhs(&mut self, t: f64, y: &ActivatedState, dy: &mut ActivatedState) {
-        let (q, u) = split(&Self::skeleton(y));
-        let torques = self.torques(y);
-        let udot = self.jumper.accelerations_under(&q, &u, &torques);
-        dy.fixed_rows_mut::<NQ>(0).copy_from(&u);
-        dy.fixed_rows_mut::<NQ>(NQ).copy_from(&udot);
-        if self.nonfinite.is_none() && !udot.iter().all(|x| x.is_finite()) {
-            let passive = self.jumper.passive_torques(&q, &u);
-            self.nonfinite = crate::simulate::first_nonfinite(t, &torques, &passive);
-        }
+    fn initial_state(&self, _jumper: &Jumper, own: &mut [f64]) {
+        let (ext, flex) = self.at_rest;
+        own[..NQ].copy_from_slice(ext.as_slice());
+        own[NQ..].copy_from_slice(flex.as_slice());
+    }
+
+    fn torques(
+        &self,
+        _jumper: &Jumper,
+        _t: f64,
+        (_q, u): (&Joints, &Joints),
+        own: &[f64],
+    ) -> Joints {
+        self.peaks.torques_of(u, own)
+    }
+
+    fn rates(
+        &self,
+        _jumper: &Jumper,
+        t: f64,
+        _qu: (&Joints, &Joints),
+        own: &[f64],
+        rates: &mut [f64],
+    ) {
         let (x_ext, x_flex) = self.excitations(t);
         for j in 0..NQ {
-            dy[NY + j] = self.dynamics.rate(x_ext[j], y[NY + j]);
-            dy[NY + NQ + j] = self.dynamics.rate(x_flex[j], y[NY + NQ + j]);
+            rates[j] = self.dynamics.rate(x_ext[j], own[j]);
+            rates[NQ + j] = self.dynamics.rate(x_flex[j], own[NQ + j]);
         }
     }
-}
 
-/// The activation dynamics at one output sample: fractions in [0, 1], toe
-/// to hip.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ActivationSample {
-    /// The extensors' and the flexors' excitations (from the curves).
-    pub excitation: (Joints, Joints),
-    /// The extensors' and the flexors' activations (the states).
-    pub activation: (Joints, Joints),
-}
+    fn breakpoints(&self, _jumper: &Jumper) -> Vec<f64> {
+        self.excitation_breakpoints()
+    }
 
-impl ActivationSample {
-    /// The sample's values in [`csv_header`]'s order.
-    pub fn columns(&self) -> Vec<f64> {
-        let (x, a) = (&self.excitation, &self.activation);
-        [&x.0, &x.1, &a.0, &a.1]
-            .into_iter()
-            .flat_map(|v| v.iter().copied())
-            .collect()
+    fn series_names(&self) -> Vec<String> {
+        csv_header()
+    }
+
+    fn series(&self, _jumper: &Jumper, t: f64, own: &[f64]) -> Vec<f64> {
+        let (x_ext, x_flex) = self.excitations(t);
+        x_ext.iter().chain(&x_flex).chain(own).copied().collect()
     }
 }
 
-/// Column names of the activated time series after the lab's
-/// ([`crate::simulate::csv_header`]): excitations `x_ext_*`, `x_flex_*`,
-/// then activations `a_ext_*`, `a_flex_*`, toe to hip.
-pub fn csv_header() -> Vec<String> {
-    ["x_ext", "x_flex", "a_ext", "a_flex"]
+/// `prefix_joint` for each prefix, then each joint toe to hip.
+fn names(prefixes: &[&str]) -> Vec<String> {
+    prefixes
         .iter()
         .flat_map(|p| {
             crate::settings::CURVES
@@ -504,6 +512,27 @@ pub fn csv_header() -> Vec<String> {
                 .map(move |j| format!("{p}_{j}"))
         })
         .collect()
+}
+
+/// Column names of the activated time series after the lab's
+/// ([`crate::simulate::csv_header`]): excitations `x_ext_*`, `x_flex_*`,
+/// then activations `a_ext_*`, `a_flex_*`, toe to hip.
+pub fn csv_header() -> Vec<String> {
+    names(&["x_ext", "x_flex", "a_ext", "a_flex"])
+}
+
+/// One series per joint for its extensors, then one per joint for its
+/// flexors.
+pub type ExtensorsFlexors = ([Vec<f64>; NQ], [Vec<f64>; NQ]);
+
+/// The extensor and the flexor activations of each joint, one value per
+/// sample, from an activated run's series (`None` for another model's).
+pub fn activations_of(series: &ModelSeries) -> Option<ExtensorsFlexors> {
+    let column =
+        |side: &str, j: usize| series.column(&format!("{side}_{}", crate::settings::CURVES[j]));
+    let ext: Option<Vec<_>> = (0..NQ).map(|j| column("a_ext", j)).collect();
+    let flex: Option<Vec<_>> = (0..NQ).map(|j| column("a_flex", j)).collect();
+    Some((ext?.try_into().ok()?, flex?.try_into().ok()?))
 }
 
 /// The end of an activated simulation.
@@ -532,7 +561,8 @@ pub fn simulate_activated(
 ) -> Result<ActivatedRun, SimError> {
     let duration = jumper.duration();
     validate_inputs(dynamics, peaks, options, duration)?;
-    let mut ode = ActivatedJumper::new(jumper, dynamics, peaks)?;
+    let model = ActivatedJumper::new(jumper, dynamics, peaks)?;
+    let mut ode = Actuated::new(jumper, &model)?;
     let y0 = ode.initial_state();
     let integrator_options = Options {
         rtol: options.rtol,
@@ -738,7 +768,10 @@ pub fn milliseconds(seconds: f64) -> String {
 /// The tolerances of
 /// `options` on every state (the toe's tighter one with the ground torque).
 /// No step record or replay (the SQP's replayed differences are
-/// eight-state). A failure keeps the samples before it.
+/// eight-state). A failure keeps the samples before it. The series are
+/// each sample's excitations and activations ([`csv_header`]). The lab's
+/// driver for any actuator model, [`actuator::simulate_actuated`], does
+/// all but the checks of the time constants and peaks.
 pub fn simulate_with_activation(
     jumper: &Jumper,
     activation: &Activation,
@@ -747,71 +780,6 @@ pub fn simulate_with_activation(
     let Activation { dynamics, peaks } = *activation;
     let duration = jumper.duration();
     validate_inputs(dynamics, peaks, options, duration)?;
-    if options.record_steps || options.replay.is_some() {
-        // The SQP's internal differentiation, which is eight-state (under
-        // activation the optimizer uses plain differences).
-        return Err(SimError::new(
-            SimErrorKind::InvalidOptions(
-                "step record and replay are for the torque-driven jumper, not with \
-                 activation dynamics"
-                    .into(),
-            ),
-            0.0,
-        ));
-    }
-    let mut ode = ActivatedJumper::new(jumper, dynamics, peaks)?;
-    let y0 = ode.initial_state();
-    let radau = RadauConfig {
-        breakpoints: ode.excitation_breakpoints().into(),
-        ..crate::simulate::radau_structure()
-    };
-    let limits = summary::limit_checks(jumper.passive());
-    // Event 0 is the take-off, then the joint limits, as the summary expects.
-    let mut events = Vec::with_capacity(1 + limits.len());
-    events.push(Event::new(
-        move |_t, y: &ActivatedState| {
-            jumper.normal_force_under(&ActivatedJumper::skeleton(y), &peaks.torques(y))
-        },
-        Direction::Falling,
-        false,
-    ));
-    crate::simulate::push_limit_events(&mut events, &limits);
-    let output = Output::Times(crate::simulate::output_times(duration, options.output_step));
-    let (outcome, _) =
-        crate::simulate::integrate(jumper, &mut ode, y0, options, radau, output, &mut events)?;
-    let result = |solution: &integrators::Solution<Const<N_STATES>>| {
-        let samples = solution
-            .t
-            .iter()
-            .zip(&solution.y)
-            .map(|(&t, y)| {
-                Sample::under(jumper, t, &ActivatedJumper::skeleton(y), peaks.torques(y))
-            })
-            .collect();
-        let activations = solution
-            .t
-            .iter()
-            .zip(&solution.y)
-            .map(|(&t, y)| ActivationSample {
-                excitation: ode.excitations(t),
-                activation: (
-                    y.fixed_rows::<NQ>(NY).into_owned(),
-                    y.fixed_rows::<NQ>(NY + NQ).into_owned(),
-                ),
-            })
-            .collect();
-        SimResult {
-            activations: Some(activations),
-            ..crate::simulate::result_of_samples(jumper, options, &limits, samples, solution, None)
-        }
-    };
-    match outcome {
-        Ok(solution) => Ok(result(&solution)),
-        Err(failure) => {
-            let kind = crate::simulate::failure_kind(failure.kind, ode.nonfinite);
-            let mut error = SimError::new(kind, failure.t);
-            error.partial = Some(Box::new(result(&failure.partial)));
-            Err(error)
-        }
-    }
+    let model = ActivatedJumper::new(jumper, dynamics, peaks)?;
+    actuator::simulate_actuated(jumper, &model, options)
 }

@@ -6,6 +6,7 @@
 //! time ([`eom`]).
 
 pub mod activation;
+pub mod actuator;
 pub mod atomic;
 pub mod cli;
 pub mod eom;

@@ -9,10 +9,10 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::{FontStyle, register_font};
 
-use crate::activation::ActivationSample;
+use crate::actuator::ModelSeries;
 use crate::atomic;
 use crate::settings::CURVES;
-use crate::simulate::{Joints, Sample, SimResult};
+use crate::simulate::{Sample, SimResult};
 
 /// Size of each line plot, pixels.
 const PLOT_SIZE: (u32, u32) = (900, 560);
@@ -156,17 +156,20 @@ pub(crate) fn activations_plot(
     }
 }
 
-fn activations(samples: &[Sample], activations: &[ActivationSample]) -> LinePlot {
-    let along = |a: fn(&ActivationSample) -> &Joints| -> [Vec<(f64, f64)>; 4] {
+/// The activations' plot of an activated run's series (`None` for another
+/// actuator model's).
+fn activations(samples: &[Sample], series: &ModelSeries) -> Option<LinePlot> {
+    let (ext, flex) = crate::activation::activations_of(series)?;
+    let along = |a: &[Vec<f64>; 4]| -> [Vec<(f64, f64)>; 4] {
         std::array::from_fn(|j| {
             samples
                 .iter()
-                .zip(activations)
-                .map(|(s, x)| (s.t, a(x)[j]))
+                .map(|s| s.t)
+                .zip(a[j].iter().copied())
                 .collect()
         })
     };
-    activations_plot(along(|x| &x.activation.0), along(|x| &x.activation.1))
+    Some(activations_plot(along(&ext), along(&flex)))
 }
 
 fn joint_angles(samples: &[Sample]) -> LinePlot {
@@ -409,8 +412,12 @@ pub fn write_all(dir: &Path, result: &SimResult, files: &mut Vec<PathBuf>) -> Re
         ("ground_forces", ground_forces(samples)),
         ("com_height", com_height(samples)),
     ];
-    if let Some(a) = &result.activations {
-        plots.push(("activations", activations(samples, a)));
+    if let Some(plot) = result
+        .model_series
+        .as_ref()
+        .and_then(|m| activations(samples, m))
+    {
+        plots.push(("activations", plot));
     }
     for (stem, plot) in plots {
         files.extend(write_figure(

@@ -21,12 +21,13 @@
 //! (jumper-model.md, "Ground reaction force and jump height"):
 //! `F_T = F.x`, `F_N = F.y`.
 //!
-//! Another actuator model (states of its own after the jumper's eight) runs
-//! on the same driver kit as [`crate::activation`]: [`integrate`] with
-//! [`radau_structure`], the take-off event and [`push_limit_events`],
-//! [`Sample::under`] and [`result_of_samples`] for the lab's summary, and
-//! [`failure_kind`] for its errors. `examples/lagged_torques.rs` is a small
-//! worked instance.
+//! Another actuator model (states of its own after the jumper's eight) is
+//! an [`crate::actuator::ActuatorModel`], simulated by
+//! [`crate::actuator::simulate_actuated`] on the same driver kit:
+//! [`integrate`] with [`radau_structure`], the take-off event and
+//! [`push_limit_events`], [`Sample::under`] and [`result_of_samples`] for
+//! the lab's summary, and [`failure_kind`] for its errors.
+//! [`crate::activation`] and `examples/lagged_torques.rs` are two.
 
 use std::cell::Cell;
 use std::fmt;
@@ -697,9 +698,10 @@ pub struct SimResult {
     pub stats: IntegratorStats,
     /// Radau's steps, with [`SimOptions::record_steps`].
     pub steps: Option<StepRecord>,
-    /// With activation dynamics, each sample's excitations and activations
-    /// (at the samples' times); `None` for the torque-driven jumper.
-    pub activations: Option<Vec<crate::activation::ActivationSample>>,
+    /// With an actuator model of its own states ([`crate::actuator`], e.g.
+    /// activation dynamics: excitations and activations), its series at the
+    /// samples' times; `None` for the torque-driven jumper.
+    pub model_series: Option<crate::actuator::ModelSeries>,
 }
 
 /// Where a non-finite torque came from.
@@ -1114,12 +1116,12 @@ where
         summary,
         stats: IntegratorStats::new(options, &solution.stats),
         steps,
-        activations: None,
+        model_series: None,
     }
 }
 
-/// Column names of [`write_csv`], in order (with activation dynamics,
-/// [`crate::activation::csv_header`]'s follow).
+/// Column names of [`write_csv`], in order (with an actuator model, its
+/// series' names follow).
 pub fn csv_header() -> Vec<String> {
     let mut h = vec!["t".to_string()];
     for prefix in ["q", "u", "udot", "T", "Tp"] {
@@ -1142,12 +1144,13 @@ pub fn csv_header() -> Vec<String> {
 /// Writes the time series as CSV (SI units: s, rad, rad/s, N m, N, m):
 /// angles `q_*`, speeds `u_*`, accelerations `udot_*`, actuator torques `T_*`,
 /// passive torques `Tp_*`, ground forces, mass centre and point positions;
-/// with activation dynamics, then each sample's excitations and activations
-/// (fractions; [`crate::activation::csv_header`]).
+/// with an actuator model, then its series (with activation dynamics each
+/// sample's excitations and activations, fractions;
+/// [`crate::activation::csv_header`]).
 pub fn write_csv(result: &SimResult, out: &mut impl Write) -> io::Result<()> {
     let mut header = csv_header();
-    if result.activations.is_some() {
-        header.extend(crate::activation::csv_header());
+    if let Some(series) = &result.model_series {
+        header.extend(series.names.iter().cloned());
     }
     writeln!(out, "{}", header.join(","))?;
     let mut line = String::new();
@@ -1169,8 +1172,8 @@ pub fn write_csv(result: &SimResult, out: &mut impl Write) -> io::Result<()> {
         }
         s.com.iter().chain(&s.com_velocity).for_each(|&x| push(x));
         s.points.iter().flatten().for_each(|&x| push(x));
-        if let Some(a) = result.activations.as_ref().and_then(|a| a.get(i)) {
-            a.columns().iter().for_each(|&x| push(x));
+        if let Some(row) = result.model_series.as_ref().and_then(|m| m.rows.get(i)) {
+            row.iter().for_each(|&x| push(x));
         }
         writeln!(out, "{line}")?;
     }

@@ -6,6 +6,7 @@ use integrators::{Method, Options, Output, solve_ivp};
 use jumper::activation::{
     ActivatedJumper, ActivationDynamics, ActivationSettings, PeakTorques, simulate_activated,
 };
+use jumper::actuator::Actuated;
 use jumper::eom::NQ;
 use jumper::optimize::Envelopes;
 use jumper::settings::{Pose, Settings};
@@ -45,8 +46,9 @@ fn activation_follows_the_closed_form_of_eq_3() {
         .expect("the default pose initializes");
     let jumper = Jumper::new(&settings).unwrap();
     let peaks = PeakTorques::of_envelopes(&Envelopes::DEFAULT);
-    let mut ode = ActivatedJumper::new(&jumper, SLOW, peaks).unwrap();
-    let (x_ext, x_flex) = ode.excitations(0.0);
+    let model = ActivatedJumper::new(&jumper, SLOW, peaks).unwrap();
+    let (x_ext, x_flex) = model.excitations(0.0);
+    let mut ode = Actuated::new(&jumper, &model).unwrap();
     assert!(x_ext.iter().all(|&x| x > 0.05 && x < 1.0), "{x_ext}");
     // Extensors start off (they rise), flexors fully on (they fall: x = 0
     // gives a(t) = exp(-t / tau_fall)).
@@ -117,10 +119,13 @@ fn every_activated_jump_starts_in_static_equilibrium() {
         settings.passive.ligament = ligament;
         let jumper = Jumper::new(&settings).unwrap();
         let peaks = ActivationSettings::default().peaks(&Envelopes::DEFAULT);
-        let mut ode = ActivatedJumper::new(&jumper, SLOW, peaks).unwrap();
-        let y0 = ode.initial_state();
+        let model = ActivatedJumper::new(&jumper, SLOW, peaks).unwrap();
+        let y0 = model.initial_state();
         let mut dy = y0;
+        let mut ode = Actuated::new(&jumper, &model).unwrap();
+        assert_eq!(ode.initial_state(), y0);
         integrators::OdeProblem::rhs(&mut ode, 0.0, &y0, &mut dy);
+        let ode = model;
         let udot = dy.rows(NQ, NQ).amax();
         assert!(
             udot < 1e-9,
@@ -163,7 +168,7 @@ fn a_static_torque_beyond_its_generator_is_reported_and_does_not_hold() {
     }
     let y0 = ode.initial_state();
     let mut dy = y0;
-    let mut ode = ode;
+    let mut ode = Actuated::new(&jumper, &ode).unwrap();
     integrators::OdeProblem::rhs(&mut ode, 0.0, &y0, &mut dy);
     assert!(dy.rows(NQ, NQ).amax() > 1.0, "the squat sinks");
 }
@@ -802,7 +807,8 @@ fn a_non_finite_torque_is_named_with_activation_too() {
     use jumper::simulate::TorqueSource;
     let jumper = Jumper::new(&task1()).unwrap();
     let peaks = ActivationSettings::default().peaks(&Envelopes::DEFAULT);
-    let mut ode = ActivatedJumper::new(&jumper, SLOW, peaks).unwrap();
+    let model = ActivatedJumper::new(&jumper, SLOW, peaks).unwrap();
+    let mut ode = Actuated::new(&jumper, &model).unwrap();
     let mut y = ode.initial_state();
     let mut dy = y;
     ode.rhs(0.0, &y, &mut dy);

@@ -520,16 +520,18 @@ fn the_model_window_switches_activation_dynamics_on() {
     // simulation's at every sample.
     let run = h.state().run.as_ref().unwrap();
     let shown = run.plots.activations.as_ref().expect("activations plotted");
-    let states = direct.activations.as_ref().unwrap();
+    let states = direct.model_series.as_ref().unwrap();
     for (k, series) in shown.iter().enumerate() {
         assert_eq!(series.len(), run.t.len());
-        for (p, a) in series.iter().zip(states) {
-            let want = if k < 4 {
-                a.activation.0[k]
-            } else {
-                -a.activation.1[k - 4]
-            };
-            assert_eq!(p.y, want);
+        let (side, sign) = if k < 4 {
+            ("a_ext", 1.0)
+        } else {
+            ("a_flex", -1.0)
+        };
+        let name = format!("{side}_{}", jumper::settings::CURVES[k % 4]);
+        let column = states.column(&name).expect("an activation column");
+        for (p, a) in series.iter().zip(column) {
+            assert_eq!(p.y, sign * a);
         }
     }
 

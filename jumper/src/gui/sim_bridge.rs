@@ -181,24 +181,26 @@ fn build_run(settings: Settings, result: SimResult, elapsed: Duration) -> Run {
     let (envelopes, tolerance) = envelope::of_settings(&settings);
     plots.envelope_tolerance = tolerance;
     let excursions = envelopes.excursions(&result.samples, tolerance);
-    plots.activations = result.activations.as_ref().map(|a| {
-        std::array::from_fn(|k| {
-            let (j, flexor) = (k % 4, k >= 4);
-            result
-                .samples
-                .iter()
-                .zip(a)
-                .map(|(s, x)| {
-                    let v = if flexor {
-                        -x.activation.1[j]
-                    } else {
-                        x.activation.0[j]
-                    };
-                    PlotPoint::new(s.t, v)
-                })
-                .collect()
-        })
-    });
+    plots.activations = result
+        .model_series
+        .as_ref()
+        .and_then(crate::activation::activations_of)
+        .map(|(ext, flex)| {
+            std::array::from_fn(|k| {
+                let (j, flexor) = (k % 4, k >= 4);
+                let (a, sign) = if flexor {
+                    (&flex[j], -1.0)
+                } else {
+                    (&ext[j], 1.0)
+                };
+                result
+                    .samples
+                    .iter()
+                    .zip(a)
+                    .map(|(s, &v)| PlotPoint::new(s.t, sign * v))
+                    .collect()
+            })
+        });
     let mut t = Vec::with_capacity(n);
     let mut q = Vec::with_capacity(n);
     let mut points = Vec::with_capacity(n);
