@@ -543,7 +543,7 @@ def resimulation_report(path, prob):
     return summary, data, {
         "settings": path, "max_jump_height": summary["max_jump_height"],
         "violations": viol, "feasible": feasible,
-        "takeoff_time": summary["takeoff_time"],
+        "takeoff_time": summary["normal_force_zero_time"],
         "peak_F_N_bw": summary["max_normal_force"] / summary["body_weight"],
         "peak_F_N_time": summary["max_normal_force_time"],
         "final_F_N": summary["final_normal_force"],

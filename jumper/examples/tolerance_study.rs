@@ -42,7 +42,7 @@ fn errors(a: &SimResult, reference: &SimResult) -> Vec<(&'static str, f64)> {
         ("FNmin", rel(x.min_normal_force, y.min_normal_force, bw)),
         ("FNmax", rel(x.max_normal_force, y.max_normal_force, bw)),
     ];
-    if let (Some(p), Some(q)) = (x.takeoff_time, y.takeoff_time) {
+    if let (Some(p), Some(q)) = (x.normal_force_zero_time, y.normal_force_zero_time) {
         e.push(("takeoff", (p - q).abs()));
     }
     e

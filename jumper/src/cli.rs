@@ -43,7 +43,8 @@ pub struct SimulateArgs {
     /// Write timeseries.csv, the three plots (PNG and SVG) and a stick-figure
     /// filmstrip into this directory (created if needed); with an
     /// `[activation]` table also the activations' plot, and the CSV adds each
-    /// sample's excitations and activations.
+    /// sample's excitations and activations. The CSV is in SI units, angles
+    /// in radians (s, rad, rad/s, rad/s^2, N m, N, m, m/s).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Integration method: radau (Radau IIA order 5, for the stiff passive

@@ -68,7 +68,10 @@ impl EomReport {
                 .join(" ")
         };
         let mut s = String::new();
-        let _ = writeln!(s, "M(q) q'' + c(q, q') + g(q) = -T   (SI units, radians)");
+        let _ = writeln!(
+            s,
+            "M(q) q'' + c(q, q') + g(q) = -T   (T: the net joint torques, passive ones included; SI units, radians)"
+        );
         let _ = writeln!(s, "q = {:?}", self.q);
         let _ = writeln!(s, "u = {:?}", self.u);
         let _ = writeln!(s, "mass matrix M (kg m^2):");

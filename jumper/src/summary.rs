@@ -140,8 +140,11 @@ pub struct Summary {
     /// Body weight m_total g, N.
     pub body_weight: f64,
     /// First time F_N reaches zero before the end (located on the dense
-    /// output), s; 0 if it starts at or below zero.
-    pub takeoff_time: Option<f64>,
+    /// output), s; 0 if it starts at or below zero. Not by itself a
+    /// take-off, which needs F_T near zero too (jumper-model.md;
+    /// [`Summary::clean_takeoff`] checks both at the final time): at task
+    /// 1's 0.461 s F_N is zero while F_T is 192 N.
+    pub normal_force_zero_time: Option<f64>,
     pub hyperextension: Vec<LimitViolation>,
     pub hyperflexion: Vec<LimitViolation>,
 }
@@ -193,7 +196,7 @@ pub fn summarize(
     };
     let (min_f, min_t) = extreme(|a, b| a < b);
     let (max_f, max_t) = extreme(|a, b| a > b);
-    let takeoff_time = match samples.first() {
+    let normal_force_zero_time = match samples.first() {
         Some(s) if s.normal_force <= 0.0 => Some(s.t),
         _ => events
             .iter()
@@ -223,7 +226,7 @@ pub fn summarize(
         max_normal_force: max_f,
         max_normal_force_time: max_t,
         body_weight,
-        takeoff_time,
+        normal_force_zero_time,
         hyperextension,
         hyperflexion,
     }
@@ -354,7 +357,7 @@ impl Summary {
             self.max_normal_force_time,
             n(self.max_normal_force / bw, 2)
         );
-        match self.takeoff_time {
+        match self.normal_force_zero_time {
             Some(t) => {
                 let _ = writeln!(s, "F_N first reaches 0  {t:>10.4} s");
             }

@@ -593,7 +593,10 @@ fn instant_activation_from_a_settings_file_is_the_torque_driven_jump() {
         instant.max_jump_height,
         plain.max_jump_height
     );
-    let (a, b) = (instant.takeoff_time.unwrap(), plain.takeoff_time.unwrap());
+    let (a, b) = (
+        instant.normal_force_zero_time.unwrap(),
+        plain.normal_force_zero_time.unwrap(),
+    );
     assert!((a - b).abs() < 1e-5, "take-off {a} vs {b}");
 }
 

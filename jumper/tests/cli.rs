@@ -50,7 +50,7 @@ fn init_writes_a_file_that_round_trips_and_stays_still() {
     let weight = Model::default().total_mass() * Model::default().params().g;
     let f = v["final_normal_force"].as_f64().unwrap();
     assert!((f - weight).abs() < 1e-6 * weight, "{f}");
-    assert!(v["takeoff_time"].is_null());
+    assert!(v["normal_force_zero_time"].is_null());
     // Standing still is a motion a body can make, but no jump.
     assert_eq!(v["verdict"], "no_take_off", "{v}");
 }
@@ -142,7 +142,7 @@ fn simulate_json_has_the_summary_keys_and_integrator_statistics() {
         "final_normal_force",
         "final_tangential_force",
         "min_normal_force",
-        "takeoff_time",
+        "normal_force_zero_time",
         "hyperextension",
         "hyperflexion",
     ] {

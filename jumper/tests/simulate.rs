@@ -186,7 +186,7 @@ fn assert_summaries_agree(a: &SimResult, b: &SimResult, tol: f64, what: &str) {
     for (name, p, q, scale) in pairs {
         assert!(close(p, q, scale, tol), "{what}: {name} {p} vs {q}");
     }
-    match (x.takeoff_time, y.takeoff_time) {
+    match (x.normal_force_zero_time, y.normal_force_zero_time) {
         (Some(p), Some(q)) => assert!((p - q).abs() < tol, "{what}: takeoff {p} vs {q}"),
         (None, None) => {}
         other => panic!("{what}: takeoff {other:?}"),
@@ -275,7 +275,7 @@ fn takeoff_is_located_where_the_normal_force_crosses_zero() {
     let settings = push_off(false, false);
     let jumper = Jumper::new(&settings).unwrap();
     let r = simulate_jumper(&jumper, &SimOptions::default()).unwrap();
-    let t = r.summary.takeoff_time.expect("takes off");
+    let t = r.summary.normal_force_zero_time.expect("takes off");
     assert!(t > 0.0 && t < 0.5);
     // F_N at the located time is zero to round-off relative to body weight,
     // evaluated independently from the tight run's samples around it.

@@ -92,7 +92,7 @@ fn statically_initialized_jumper_stays_still_with_body_weight_on_the_floor() {
             assert!(s.tangential_force.abs() < 1e-6 * weight);
         }
         assert!(drift < 1e-6, "{ground} {ligament}: joint drift {drift} rad");
-        assert!(result.summary.takeoff_time.is_none());
+        assert!(result.summary.normal_force_zero_time.is_none());
         assert!(result.summary.hyperextension.is_empty());
         assert!(result.summary.hyperflexion.is_empty());
     }

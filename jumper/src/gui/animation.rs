@@ -255,7 +255,7 @@ impl JumperApp {
                 ui.label("F_N reaches zero");
                 ui.label(
                     RichText::new(
-                        s.takeoff_time
+                        s.normal_force_zero_time
                             .map(|t| format!("t = {t:.3} s"))
                             .unwrap_or_else(|| "no".into()),
                     )
