@@ -202,7 +202,7 @@ pub fn run_init(args: &InitArgs) -> ExitCode {
         }
     }
     for w in pose_warnings(&pose) {
-        eprintln!("warning: {w}");
+        crate::print_err!("warning: {w}");
     }
     let mut model = start.model.clone();
     model.extend(args.params.iter().cloned());
@@ -230,7 +230,7 @@ pub fn run_init(args: &InitArgs) -> ExitCode {
         Err(e) => return fail(EXIT_USAGE, &e.to_string()),
     };
     for w in saturated_static_torques(&settings) {
-        eprintln!("warning: {w}");
+        crate::print_err!("warning: {w}");
     }
     match &args.output {
         Some(path) => match atomic::create_folder_of(path)
@@ -247,7 +247,7 @@ pub fn run_init(args: &InitArgs) -> ExitCode {
                     settings.controls.knee[0],
                     settings.controls.hip[0],
                 ];
-                eprintln!(
+                crate::print_err!(
                     "wrote {}: static torques toe {t:.3}, ankle {a:.3}, knee {k:.3}, hip {h:.3} N m",
                     path.display()
                 );
@@ -438,7 +438,7 @@ pub fn run_simulate(args: &SimulateArgs) -> ExitCode {
     match (error_text, write_error) {
         (Some(e), write_error) => {
             if let Some(w) = write_error {
-                eprintln!("error: {w}");
+                crate::print_err!("error: {w}");
             }
             fail(EXIT_SIMULATION_FAILED, &e)
         }
@@ -671,11 +671,25 @@ pub fn print_out(text: &str) {
     if let Err(e) = out.write_all(text.as_bytes()).and_then(|()| out.flush())
         && e.kind() != io::ErrorKind::BrokenPipe
     {
-        eprintln!("error: cannot write to standard output: {e}");
+        crate::print_err!("error: cannot write to standard output: {e}");
     }
 }
 
+/// Writes a line to standard error. Unlike `eprintln!`, a closed pipe
+/// (`jumper simulate ... 2>&1 | head`) is not a panic.
+pub fn print_err(text: &str) {
+    let _ = writeln!(io::stderr().lock(), "{text}");
+}
+
+/// `eprintln!` through [`print_err`].
+#[macro_export]
+macro_rules! print_err {
+    ($($arg:tt)*) => {
+        $crate::cli::print_err(&format!($($arg)*))
+    };
+}
+
 fn fail(code: u8, message: &str) -> ExitCode {
-    eprintln!("error: {message}");
+    crate::print_err!("error: {message}");
     ExitCode::from(code)
 }

@@ -125,7 +125,7 @@ fn run_gui(settings: Option<std::path::PathBuf>, smoke_seconds: Option<f64>) -> 
     match jumper::gui::run(options) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            jumper::print_err!("error: {e}");
             ExitCode::from(2)
         }
     }
@@ -133,7 +133,7 @@ fn run_gui(settings: Option<std::path::PathBuf>, smoke_seconds: Option<f64>) -> 
 
 #[cfg(not(feature = "gui"))]
 fn run_gui(_settings: Option<std::path::PathBuf>, _smoke_seconds: Option<f64>) -> ExitCode {
-    eprintln!(
+    jumper::print_err!(
         "This jumper was built without the interactive simulator (feature `gui`).\n\
          Use the command line: jumper simulate --settings FILE (see jumper --help)."
     );
@@ -168,7 +168,7 @@ fn run_eom(q: Option<&[f64]>, u: Option<&[f64]>, json: bool, settings: Option<&P
         None => jumper::settings::Settings::default(),
         Some(Ok(s)) => s,
         Some(Err(e)) => {
-            eprintln!("error: {e}");
+            jumper::print_err!("error: {e}");
             return ExitCode::from(2);
         }
     };
@@ -180,12 +180,12 @@ fn run_eom(q: Option<&[f64]>, u: Option<&[f64]>, json: bool, settings: Option<&P
     let (q, u) = match parsed {
         Ok(v) => v,
         Err(e) => {
-            eprintln!("error: {e}");
+            jumper::print_err!("error: {e}");
             return ExitCode::from(2);
         }
     };
     if let Some(i) = q.iter().position(|x| x.abs() > std::f64::consts::TAU) {
-        eprintln!(
+        jumper::print_err!(
             "warning: --q value {} is {} rad ({} degrees): --q is in radians",
             i + 1,
             jumper::settings::readable(q[i]),
@@ -195,7 +195,7 @@ fn run_eom(q: Option<&[f64]>, u: Option<&[f64]>, json: bool, settings: Option<&P
     let report = jumper::report::EomReport::at(&model, &q, &u);
     let overflowed = report.non_finite_terms();
     if !overflowed.is_empty() {
-        eprintln!(
+        jumper::print_err!(
             "warning: {} not finite at this state (the numbers overflow f64)",
             overflowed.join(", ")
         );

@@ -708,3 +708,26 @@ fn another_kind_of_file_is_not_replaced() {
     run_ok(["init", "-o", empty.to_str().unwrap()]);
     assert!(Settings::load(&empty).is_ok());
 }
+
+/// A reader that closes the pipe before the report (`jumper simulate ...
+/// 2>&1 | head -1`) ends the run without a panic (exit status 101), on
+/// standard output and on standard error, which carries the warnings.
+#[test]
+fn closed_pipes_are_not_a_panic() {
+    use std::process::{Command, Stdio};
+    // `init -o` reports the file it wrote on standard error.
+    let out = scratch("closed-pipes").join("static.toml");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_jumper"))
+        .args(["init", "-o"])
+        .arg(&out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    drop(child.stderr.take());
+    let status = child.wait().unwrap();
+    assert_ne!(status.code(), Some(101), "panicked: {status:?}");
+    assert!(status.success(), "{status:?}");
+    assert!(Settings::load(&out).is_ok(), "the file was written");
+}

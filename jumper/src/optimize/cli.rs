@@ -179,11 +179,11 @@ pub fn run_optimize(args: &OptimizeArgs) -> ExitCode {
     let mut saver = Saver::new(&output, &args.settings);
     let result = optimizer.run(&stop, |p| {
         if let Err(e) = saver.offer(p.best) {
-            bar.suspend(|| eprintln!("warning: {e}"));
+            bar.suspend(|| crate::print_err!("warning: {e}"));
         }
         if trace && p.generation % 10 == 0 {
             let v = &p.best.assessment.violations;
-            eprintln!(
+            crate::print_err!(
                 "{:.2}s {} gen {} evals {} eps {:.3e} sigma {:.3e} | gen H {:.4} v {:.3} median v {:.3} | best H {:.4} v {:.4} [env {:.1} pull {:.1} fric {:.1} fN {:.1} fT {:.1} joint {:.2}]",
                 p.seconds, p.phase, p.generation, p.evaluations, p.epsilon, p.sigma,
                 p.generation_height, p.generation_violation, p.median_violation,
@@ -221,7 +221,7 @@ pub fn run_optimize(args: &OptimizeArgs) -> ExitCode {
     }
     let interrupted = stop.load(Ordering::Relaxed);
     if interrupted {
-        eprintln!("interrupted: the best so far is saved");
+        crate::print_err!("interrupted: the best so far is saved");
     }
     let best = &result.best.assessment;
     if args.json {
@@ -441,6 +441,6 @@ fn die_of_sigint() -> ! {
 }
 
 fn fail(code: u8, message: &str) -> ExitCode {
-    eprintln!("error: {message}");
+    crate::print_err!("error: {message}");
     ExitCode::from(code)
 }
