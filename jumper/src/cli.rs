@@ -40,8 +40,9 @@ pub struct SimulateArgs {
     /// Print the summary as JSON, with the integrator statistics.
     #[arg(long)]
     pub json: bool,
-    /// Write timeseries.csv, the three plots (PNG and SVG) and a stick-figure
-    /// filmstrip into this directory (created if needed); with an
+    /// Write timeseries.csv, the three plots (PNG and SVG), the control
+    /// torques with their nodes, a stick-figure filmstrip and the report
+    /// (report.txt) into this directory (created if needed); with an
     /// `[activation]` table also the activations' plot, and the CSV adds each
     /// sample's excitations and activations. The CSV is in SI units, angles
     /// in radians (s, rad, rad/s, rad/s^2, N m, N, m, m/s).
@@ -373,18 +374,18 @@ pub fn run_simulate(args: &SimulateArgs) -> ExitCode {
     // A file that cannot be written does not cost the report: it is
     // printed with the files that were written, and the error after it.
     let mut files = Vec::new();
-    let write_error = args.out.as_ref().and_then(|dir| {
+    let mut write_error = args.out.as_ref().and_then(|dir| {
         // A coarser time series is the same motion sampled at its own step
         // (Radau's steps do not depend on the output times); its failure
         // is the report's failure, with the part before it.
         if args.step <= report_step {
-            return write_outputs(dir, &result, &mut files).err();
+            return write_outputs(dir, &result, &settings, &mut files).err();
         }
         match simulate::simulate_jumper(&jumper, &file_options) {
-            Ok(r) => write_outputs(dir, &r, &mut files).err(),
+            Ok(r) => write_outputs(dir, &r, &settings, &mut files).err(),
             Err(SimError {
                 partial: Some(p), ..
-            }) => write_outputs(dir, &p, &mut files).err(),
+            }) => write_outputs(dir, &p, &settings, &mut files).err(),
             Err(e) => Some(format!("the time series at --step {}: {e}", args.step)),
         }
     });
@@ -400,6 +401,28 @@ pub fn run_simulate(args: &SimulateArgs) -> ExitCode {
     let error_text = error
         .as_ref()
         .map(|e| failure_text(&args.settings, &settings, e));
+    let text = |files: &[PathBuf]| {
+        text_report(
+            &args.settings,
+            &settings_lines(&settings),
+            &result,
+            error.as_ref(),
+            verdict,
+            &warnings,
+            timing,
+            files,
+        )
+    };
+    // With --out, the text report is `report.txt` too (the numbers beside
+    // the figures, for a lab write-up), listed among the files it lists.
+    if let (Some(dir), None) = (&args.out, &write_error) {
+        let path = dir.join(REPORT_FILE);
+        files.push(path.clone());
+        if let Err(e) = atomic::write(&path, text(&files).as_bytes()) {
+            files.pop();
+            write_error = Some(format!("cannot write {}: {e}", path.display()));
+        }
+    }
     // The JSON's `error` holds a failed write too (after the simulation's).
     let json_error = match (&error_text, &write_error) {
         (Some(e), Some(w)) => Some(format!("{e}; {w}")),
@@ -424,16 +447,7 @@ pub fn run_simulate(args: &SimulateArgs) -> ExitCode {
             Err(e) => return fail(EXIT_USAGE, &format!("JSON: {e}")),
         }
     } else {
-        print_out(&text_report(
-            &args.settings,
-            &settings_lines(&settings),
-            &result,
-            error.as_ref(),
-            verdict,
-            &warnings,
-            timing,
-            &files,
-        ));
+        print_out(&text(&files));
     }
     match (error_text, write_error) {
         (Some(e), write_error) => {
@@ -644,9 +658,18 @@ fn timing_of(n: u32, mut times: Vec<Duration>) -> Timing {
     }
 }
 
-/// Writes `timeseries.csv` and the images into `dir`, adding each file
-/// written to `files` (those before a failure stay listed).
-fn write_outputs(dir: &Path, result: &SimResult, files: &mut Vec<PathBuf>) -> Result<(), String> {
+/// The text report's copy in the `--out` folder.
+const REPORT_FILE: &str = "report.txt";
+
+/// Writes `timeseries.csv` and the images (the plots of `result` and of
+/// `settings`' control curves) into `dir`, adding each file written to
+/// `files` (those before a failure stay listed).
+fn write_outputs(
+    dir: &Path,
+    result: &SimResult,
+    settings: &Settings,
+    files: &mut Vec<PathBuf>,
+) -> Result<(), String> {
     if dir.exists() && !dir.is_dir() {
         return Err(format!(
             "--out {}: is a file, not a directory",
@@ -661,7 +684,7 @@ fn write_outputs(dir: &Path, result: &SimResult, files: &mut Vec<PathBuf>) -> Re
         .and_then(|()| atomic::write(&csv_path, &csv))
         .map_err(|e| format!("cannot write {}: {e}", csv_path.display()))?;
     files.push(csv_path);
-    crate::plots::write_all(dir, result, files)
+    crate::plots::write_all(dir, result, &settings.controls, files)
 }
 
 /// Writes a report to standard output. A reader that closed the pipe

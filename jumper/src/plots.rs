@@ -11,7 +11,7 @@ use plotters::style::{FontStyle, register_font};
 
 use crate::actuator::ModelSeries;
 use crate::atomic;
-use crate::settings::CURVES;
+use crate::settings::{CURVES, Controls};
 use crate::simulate::{Sample, SimResult};
 
 /// Size of each line plot, pixels.
@@ -115,8 +115,7 @@ pub(crate) fn com_height_plot(height: Vec<(f64, f64)>) -> LinePlot {
 }
 
 /// The control torques (t, N m) per joint, with their nodes marked (the GUI
-/// report image).
-#[cfg(feature = "gui")]
+/// report image, `jumper simulate --out`).
 pub(crate) fn control_torques_plot(
     curves: [Vec<(f64, f64)>; 4],
     nodes: Vec<(f64, f64)>,
@@ -170,6 +169,36 @@ fn activations(samples: &[Sample], series: &ModelSeries) -> Option<LinePlot> {
         })
     };
     Some(activations_plot(along(&ext), along(&flex)))
+}
+
+/// Points on each control curve, for drawing: the spline at this many
+/// intervals over the duration.
+const CURVE_INTERVALS: usize = 200;
+
+/// The settings file's control curves (the inputs: not-a-knot splines
+/// through the nodes) with the nodes marked; `None` if a curve has no
+/// spline (non-finite nodes).
+fn control_torques(controls: &Controls) -> Option<LinePlot> {
+    let splines = controls.splines().ok()?;
+    let duration = controls.duration;
+    let curves = splines.map(|s| {
+        (0..=CURVE_INTERVALS)
+            .map(|k| {
+                let t = duration * k as f64 / CURVE_INTERVALS as f64;
+                (t, s.value(t))
+            })
+            .collect()
+    });
+    let nodes = controls
+        .curves()
+        .iter()
+        .flat_map(|c| {
+            c.iter()
+                .enumerate()
+                .map(|(i, &v)| (controls.node_time(i), v))
+        })
+        .collect();
+    Some(control_torques_plot(curves, nodes))
 }
 
 fn joint_angles(samples: &[Sample]) -> LinePlot {
@@ -400,11 +429,17 @@ fn write_figure(
     Ok(vec![png_path, svg_path])
 }
 
-/// Writes `joint_angles`, `ground_forces`, `com_height` and `filmstrip`
-/// (and with activation dynamics `activations`), each as `.png` and `.svg`,
-/// into `dir`, adding each figure written to `files` (so that those before
-/// a failure are still listed).
-pub fn write_all(dir: &Path, result: &SimResult, files: &mut Vec<PathBuf>) -> Result<(), String> {
+/// Writes `joint_angles`, `ground_forces`, `com_height`, `control_torques`
+/// (the inputs, `controls`' curves and nodes) and `filmstrip` (and with
+/// activation dynamics `activations`), each as `.png` and `.svg`, into
+/// `dir`, adding each figure written to `files` (so that those before a
+/// failure are still listed).
+pub fn write_all(
+    dir: &Path,
+    result: &SimResult,
+    controls: &Controls,
+    files: &mut Vec<PathBuf>,
+) -> Result<(), String> {
     register_fonts()?;
     let samples = &result.samples;
     let mut plots = vec![
@@ -412,6 +447,7 @@ pub fn write_all(dir: &Path, result: &SimResult, files: &mut Vec<PathBuf>) -> Re
         ("ground_forces", ground_forces(samples)),
         ("com_height", com_height(samples)),
     ];
+    plots.extend(control_torques(controls).map(|p| ("control_torques", p)));
     if let Some(plot) = result
         .model_series
         .as_ref()

@@ -227,7 +227,7 @@ fn simulate_prints_a_readable_summary_and_times_repetitions() {
 #[test]
 fn simulate_out_writes_the_time_series_and_the_images() {
     let dir = scratch("out");
-    run_ok([
+    let out = run_ok([
         "simulate",
         "--step",
         "0.005",
@@ -242,12 +242,31 @@ fn simulate_out_writes_the_time_series_and_the_images() {
     assert!(header.starts_with("t,q_toe,"), "{header}");
     assert!(header.contains(",F_T,F_N,com_x,H,"), "{header}");
     assert_eq!(lines.count(), 101);
-    for stem in ["joint_angles", "ground_forces", "com_height", "filmstrip"] {
+    let figures = [
+        "joint_angles",
+        "ground_forces",
+        "com_height",
+        "control_torques",
+        "filmstrip",
+    ];
+    for stem in figures {
         let png = std::fs::read(dir.join(format!("{stem}.png"))).unwrap();
         assert_eq!(&png[..4], b"\x89PNG", "{stem}.png");
         let svg = std::fs::read_to_string(dir.join(format!("{stem}.svg"))).unwrap();
         assert!(svg.contains("<svg"), "{stem}.svg");
     }
+    // The control curves are the inputs: their title and one marker per node.
+    let controls = std::fs::read_to_string(dir.join("control_torques.svg")).unwrap();
+    assert!(controls.contains("Control torques"));
+    assert_eq!(
+        controls.matches("<circle").count(),
+        40,
+        "four curves of ten nodes"
+    );
+    // The report, as printed, with itself among the files it lists.
+    let report = std::fs::read_to_string(dir.join("report.txt")).unwrap();
+    assert_eq!(report, String::from_utf8(out.stdout).unwrap());
+    assert!(report.contains("report.txt"), "{report}");
     // No temporary files left behind.
     let leftovers: Vec<_> = std::fs::read_dir(&dir)
         .unwrap()
