@@ -145,6 +145,10 @@ pub struct Summary {
     /// [`Summary::clean_takeoff`] checks both at the final time): at task
     /// 1's 0.461 s F_N is zero while F_T is 192 N.
     pub normal_force_zero_time: Option<f64>,
+    /// Highest heel height above the floor over the time series, m, and
+    /// when (task 9 asks whether the heel rises; 0 with the foot flat).
+    pub max_heel_height: f64,
+    pub max_heel_height_time: f64,
     pub hyperextension: Vec<LimitViolation>,
     pub hyperflexion: Vec<LimitViolation>,
 }
@@ -159,6 +163,10 @@ pub const NEAR_ZERO_FRACTION: f64 = 0.02;
 /// optimizer's default force tolerance (1 N), so a jump it calls feasible
 /// passes, and far below any pull the force plot shows.
 pub const PULL_FRACTION: f64 = 0.002;
+
+/// A heel higher than this above the floor has risen, m (the flat foot's
+/// heel is at 0 up to rounding; with the ground torque it sinks a little).
+pub const HEEL_RISE: f64 = 1e-6;
 
 /// Event index of the F_N = 0 event in [`crate::simulate`] (limit checks follow).
 pub const NORMAL_FORCE_EVENT: usize = 0;
@@ -203,6 +211,7 @@ pub fn summarize(
             .find(|&&(i, t)| i == NORMAL_FORCE_EVENT && t < final_time)
             .map(|&(_, t)| t),
     };
+    let (max_heel_height, max_heel_height_time) = highest_heel(samples);
     let mut hyperextension = Vec::new();
     let mut hyperflexion = Vec::new();
     for (i, check) in limits.iter().enumerate() {
@@ -227,9 +236,27 @@ pub fn summarize(
         max_normal_force_time: max_t,
         body_weight,
         normal_force_zero_time,
+        max_heel_height,
+        max_heel_height_time,
         hyperextension,
         hyperflexion,
     }
+}
+
+/// The heel's highest height over `samples` and its time (the first
+/// sample's when it never rises).
+fn highest_heel(samples: &[Sample]) -> (f64, f64) {
+    let Some(heel) = crate::eom::POINTS.iter().position(|&p| p == "heel") else {
+        return (f64::NAN, f64::NAN);
+    };
+    samples.iter().fold((f64::NAN, f64::NAN), |(best, at), s| {
+        let y = s.points[heel][1];
+        if best.is_nan() || y > best {
+            (y, s.t)
+        } else {
+            (best, at)
+        }
+    })
 }
 
 /// The first crossing of `check` (already past it at the start counts at t0).
@@ -313,6 +340,12 @@ impl Summary {
         self.min_normal_force < -PULL_FRACTION * self.body_weight
     }
 
+    /// Whether the heel leaves the floor at some time (heights below
+    /// [`HEEL_RISE`] are the flat foot's rounding).
+    pub fn heel_rises(&self) -> bool {
+        self.max_heel_height > HEEL_RISE
+    }
+
     /// Whether both final forces are near zero ([`NEAR_ZERO_FRACTION`]):
     /// the jumper is leaving the ground at the end.
     pub fn clean_takeoff(&self) -> bool {
@@ -364,10 +397,25 @@ impl Summary {
             None => {
                 let _ = writeln!(
                     s,
-                    "F_N first reaches 0  not before t = {:.3} s",
-                    self.final_time
+                    "F_N first reaches 0  not before t = {:.3} s{}",
+                    self.final_time,
+                    if self.clean_takeoff() {
+                        " (both forces near zero there: taking off at the end)"
+                    } else {
+                        ""
+                    }
                 );
             }
+        }
+        if self.heel_rises() {
+            let _ = writeln!(
+                s,
+                "heel rises to        {:>10} m   at t = {:.3} s",
+                n(self.max_heel_height, 4),
+                self.max_heel_height_time
+            );
+        } else {
+            let _ = writeln!(s, "heel rises           no (stays on the floor)");
         }
         for (label, list) in [
             ("hyperextension", &self.hyperextension),

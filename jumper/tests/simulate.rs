@@ -11,6 +11,9 @@ use jumper::simulate::{
 use jumper::statics::initial_settings;
 use nalgebra::{Const, SVector};
 
+mod common;
+use common::example;
+
 /// The example push-offs of `examples/settings` (statically initialized
 /// default squat, then a hand-made extension that jumps a little).
 fn push_off(ground: bool, ligament: bool) -> Settings {
@@ -535,4 +538,40 @@ fn replayed_simulations_repeat_and_differentiate_smoothly() {
         second_difference(&SimOptions::default())
     );
     assert!(replayed < 1e-6, "replayed second difference {replayed} N");
+}
+
+/// The heel's highest point (task 9: "are you able to get the heel to rise
+/// above the floor?") is the foot's rotation about the toe: the heel lies
+/// `heel_back` behind the toe with the foot flat, so it stands
+/// `heel_back sin(-q_toe)` above the floor. A static hold never lifts it.
+#[test]
+fn the_highest_heel_is_the_foot_rotated_about_the_toe() {
+    for name in ["task1-no-passive", "task9-knee-hip-only", "static-default"] {
+        let settings = Settings::load(example(name)).unwrap();
+        let r = simulate(&settings, &SimOptions::default()).unwrap();
+        let heel_back = settings.model().params().heel_back;
+        let (want, at) = r
+            .samples
+            .iter()
+            .map(|s| (heel_back * (-s.q[0]).sin(), s.t))
+            .fold(
+                (f64::NEG_INFINITY, 0.0),
+                |a, b| if b.0 > a.0 { b } else { a },
+            );
+        let s = &r.summary;
+        assert!(
+            (s.max_heel_height - want).abs() < 1e-12,
+            "{name}: {} vs {want}",
+            s.max_heel_height
+        );
+        assert!((s.max_heel_height_time - at).abs() < 1e-12, "{name}");
+        let text = s.to_text();
+        if name == "static-default" {
+            assert!(want.abs() < 1e-9, "{want}");
+            assert!(text.contains("heel rises           no"), "{text}");
+        } else {
+            assert!(want > 0.05, "{name}: the heel rises, {want}");
+            assert!(text.contains("heel rises to"), "{text}");
+        }
+    }
 }

@@ -262,6 +262,19 @@ impl JumperApp {
                     .monospace(),
                 );
                 ui.end_row();
+                ui.label("Heel rises");
+                ui.label(
+                    RichText::new(if s.heel_rises() {
+                        format!(
+                            "to {:.3} m at t = {:.3} s",
+                            s.max_heel_height, s.max_heel_height_time
+                        )
+                    } else {
+                        "no".into()
+                    })
+                    .monospace(),
+                );
+                ui.end_row();
                 ui.label("Passive torques");
                 ui.label(passive_text(&run.settings.passive));
                 ui.end_row();
