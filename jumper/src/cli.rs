@@ -138,9 +138,30 @@ pub struct InitArgs {
     /// again.
     #[arg(long)]
     pub no_activation: bool,
-    /// Write the settings to this file (atomically) instead of standard output.
+    /// Write the settings to this file (atomically) instead of standard
+    /// output. An existing file is replaced only with `--force`, or when it
+    /// is the `--settings` file (re-initialized in place): its curves,
+    /// perhaps hours of tuning, would become the static torques.
     #[arg(long, short = 'o', value_name = "FILE")]
     pub output: Option<PathBuf>,
+    /// Replace an existing `-o` file.
+    #[arg(long, requires = "output")]
+    pub force: bool,
+}
+
+/// Whether `init -o path` may write `path`: it does not exist yet, is
+/// empty, is the `--settings` file itself (re-initialized in place), or
+/// `--force` says so. (A file that is no settings file is refused by the
+/// save itself, [`Settings::save_like`], even with `--force`.)
+fn may_replace(path: &Path, args: &InitArgs) -> bool {
+    let same = |a: &Path, b: &Path| match (fs::canonicalize(a), fs::canonicalize(b)) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    };
+    args.force
+        || !path.exists()
+        || fs::metadata(path).is_ok_and(|m| m.len() == 0)
+        || args.settings.as_deref().is_some_and(|s| same(s, path))
 }
 
 /// With an `[activation]` table, the static torques a generator cannot give
@@ -179,6 +200,17 @@ fn switch(on: bool, off: bool, was: bool) -> bool {
 
 /// Runs `jumper init`.
 pub fn run_init(args: &InitArgs) -> ExitCode {
+    if let Some(path) = args.output.as_deref().filter(|p| !may_replace(p, args)) {
+        return fail(
+            EXIT_USAGE,
+            &format!(
+                "{0} exists: init would replace its curves by static torques. To re-initialize \
+                 it keeping its pose, passive torques and comments: `jumper init --settings {0} \
+                 -o {0}`; to replace it: add --force",
+                path.display()
+            ),
+        );
+    }
     let start = match &args.settings {
         Some(path) => match Settings::load(path) {
             Ok(s) => s,
@@ -475,13 +507,14 @@ fn jump_warnings(
 }
 
 /// The warning for a file whose constant curves hold another pose, body or
-/// passive selection ([`statics::static_hold_is_stale`]): typically an
-/// edited model file.
+/// passive selection ([`statics::static_hold_is_stale`]): an edited pose,
+/// passive switch, model file or `[model]` table.
 fn stale_hold_warning(path: &Path) -> String {
     format!(
         "every curve is a constant torque, but not the one that holds this pose with this \
-         body and these passive torques, so the jumper does not start at rest (was the model \
-         file or [model] changed?); `jumper init --settings {0} -o {0}` sets the static torques",
+         body and these passive torques, so the jumper does not start at rest (was the \
+         [pose], a [passive] switch, the model file or [model] changed since the torques \
+         were set?); `jumper init --settings {0} -o {0}` sets the static torques",
         path.display()
     )
 }

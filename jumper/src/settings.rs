@@ -87,6 +87,12 @@ pub const NODES: usize = 10;
 /// anatomical ranges, [`crate::summary::JOINT_RANGES`], are far inside).
 pub const MAX_POSE_DEG: f64 = 180.0;
 
+/// Longest `controls.duration`, s. A push-off lasts well under a second
+/// (the lab's is 0.5 s; Pandy et al. 1990's optimum leaves the ground
+/// after about 0.4 s); 500 is a duration typed in milliseconds, which ran
+/// a 25 s squat into millions of newtons before it failed.
+pub const MAX_DURATION_S: f64 = 10.0;
+
 /// The names of the four control curves, in joint order (toe, ankle, knee, hip).
 pub const CURVES: [&str; 4] = ["toe", "ankle", "knee", "hip"];
 
@@ -558,6 +564,12 @@ impl Settings {
                 SettingsErrorKind::NonPositiveDuration { found: duration },
             ));
         }
+        if duration > MAX_DURATION_S {
+            return Err(Problem::new(
+                "controls.duration",
+                SettingsErrorKind::DurationTooLong { found: duration },
+            ));
+        }
         for (name, nodes) in CURVES.iter().zip(self.controls.curves()) {
             for (i, &x) in nodes.iter().enumerate() {
                 finite(&format!("controls.{name}[{i}]"), x)?;
@@ -754,6 +766,8 @@ pub enum SettingsErrorKind {
     NonFinite { key: String, found: f64 },
     /// `controls.duration` is zero or negative.
     NonPositiveDuration { found: f64 },
+    /// Longer than [`MAX_DURATION_S`].
+    DurationTooLong { found: f64 },
     /// A pose angle beyond +-[`MAX_POSE_DEG`] (degrees given as radians,
     /// or a typo): no joint turns that far.
     NotAJointAngle { key: String, found: f64 },
@@ -784,7 +798,7 @@ impl SettingsError {
             | InvalidConstant { key, .. } => Some(key),
             WrongNodeCount { curve, .. } => Some(curve),
             WrongFormat { .. } => Some("format"),
-            NonPositiveDuration { .. } => Some("controls.duration"),
+            NonPositiveDuration { .. } | DurationTooLong { .. } => Some("controls.duration"),
             Io { .. } | Toml { .. } => None,
         }
     }
@@ -834,6 +848,12 @@ impl fmt::Display for SettingsErrorKind {
             NonPositiveDuration { found } => write!(
                 f,
                 "`controls.duration` is {found}: it must be a positive number of seconds"
+            ),
+            DurationTooLong { found } => write!(
+                f,
+                "`controls.duration` is {} s: a push-off lasts under a second (the lab's is 0.5 s), \
+                 and at most {MAX_DURATION_S} s is taken (was it in milliseconds?)",
+                readable(*found)
             ),
             NotAJointAngle { key, found } => write!(
                 f,
@@ -1789,6 +1809,17 @@ hip   = [100, 100, 100, 100, 100, 100, 100, 100, 100, 100]
                 "{e}"
             );
         }
+    }
+
+    #[test]
+    fn a_duration_in_milliseconds_is_named_as_such() {
+        let e = load_err(&with("duration = 0.5", "duration = 500"));
+        assert!(matches!(e.kind, SettingsErrorKind::DurationTooLong { .. }));
+        assert_eq!((e.key(), e.line), (Some("controls.duration"), Some(10)));
+        assert!(e.to_string().contains("was it in milliseconds?"), "{e}");
+        // Ten seconds is the most taken; a longer hold is still a duration.
+        let ten = with("duration = 0.5", &format!("duration = {MAX_DURATION_S:?}"));
+        assert!(Settings::from_toml_str(&ten, "lab.toml").is_ok());
     }
 
     #[test]

@@ -360,8 +360,9 @@ impl Summary {
         let n = Num;
         let _ = writeln!(
             s,
-            "max jump height      {:>10} m   (H(tf) {} m, Hdot(tf) {:+} m/s, standing {} m)",
+            "max jump height      {:>10} m   (at tf = {:.3} s: H {} m, Hdot {:+} m/s; standing {} m)",
             n(self.max_jump_height, 4),
+            self.final_time,
             n(self.final_height, 4),
             n(self.final_vertical_velocity, 4),
             n(self.standing_height, 4)

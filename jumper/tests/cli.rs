@@ -391,14 +391,21 @@ fn a_partial_run_says_so_at_the_top_of_its_report() {
 }
 
 /// A run in which no simulation succeeds stops as failed, not converged,
-/// and its report gives the simulations' reason (here more samples than
-/// the simulator writes: a duration of 1001 s at the 1 ms step).
+/// and its report gives the simulations' reason (here a ground torque that
+/// overflows: the stiffness and damping of 1e308 N m/rad, and too little
+/// toe torque to keep the heel out of the floor).
 #[test]
 fn an_optimization_whose_simulations_all_fail_says_why() {
     let dir = scratch("all-fail");
-    let path = dir.join("long.toml");
-    let mut s = jumper::settings::Settings::load(example("task1-no-passive")).unwrap();
-    s.controls.duration = 1001.0;
+    let path = dir.join("overflow.toml");
+    let mut s = jumper::statics::initial_settings(Default::default(), true, false).unwrap();
+    s.passive.ground_contact = Some(jumper::passive::GroundContact {
+        stiffness: 1e308,
+        damping: 1e308,
+    });
+    for node in s.controls.toe.iter_mut() {
+        *node -= 50.0;
+    }
     s.optimize = Some(jumper::optimize::OptimizeSettings {
         guess: false,
         ..Default::default()
@@ -425,15 +432,9 @@ fn an_optimization_whose_simulations_all_fail_says_why() {
     let v = json(&out);
     assert_eq!(v["stop_reason"], "evaluation_failed", "{v}");
     assert_eq!(v["converged"], false);
-    assert!(
-        v["error"].as_str().unwrap().contains("million samples"),
-        "{v}"
-    );
+    assert!(v["error"].as_str().unwrap().contains("non-finite"), "{v}");
     let text = String::from_utf8(run(args(false)).stdout).unwrap();
-    assert!(
-        text.contains("simulation failed    invalid simulation options"),
-        "{text}"
-    );
+    assert!(text.contains("simulation failed    "), "{text}");
     assert!(text.contains("stopped: evaluation_failed"), "{text}");
 }
 
@@ -711,13 +712,13 @@ fn a_new_file_takes_its_sources_layout() {
 }
 
 /// `-o` onto a file that is no settings file (a slip of the name) leaves
-/// it alone; an empty file is fine to fill.
+/// it alone, `--force` or not; an empty file is fine to fill.
 #[test]
 fn another_kind_of_file_is_not_replaced() {
     let dir = scratch("not-settings");
     let notes = dir.join("notes.txt");
     std::fs::write(&notes, "my notes\n").unwrap();
-    let out = run(["init", "-o", notes.to_str().unwrap()]);
+    let out = run(["init", "-o", notes.to_str().unwrap(), "--force"]);
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("no jumper settings file"), "{err}");
@@ -749,4 +750,27 @@ fn closed_pipes_are_not_a_panic() {
     assert_ne!(status.code(), Some(101), "panicked: {status:?}");
     assert!(status.success(), "{status:?}");
     assert!(Settings::load(&out).is_ok(), "the file was written");
+}
+
+/// `init -o` does not replace a file of tuned curves unless told to (or
+/// the file is the `--settings` one, re-initialized in place); the refusal
+/// names both ways, and leaves the file as it was.
+#[test]
+fn init_does_not_replace_an_existing_file_unless_asked() {
+    let dir = scratch("init-existing");
+    let path = dir.join("mine.toml");
+    let p = path.to_str().unwrap();
+    std::fs::copy(example("task1-no-passive"), &path).unwrap();
+    let tuned = std::fs::read_to_string(&path).unwrap();
+    let out = run(["init", "--knee", "70", "-o", p]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(err.contains("exists") && err.contains("--force"), "{err}");
+    assert!(
+        err.contains(&format!("jumper init --settings {p} -o {p}")),
+        "{err}"
+    );
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), tuned);
+    run_ok(["init", "--knee", "70", "-o", p, "--force"]);
+    assert_eq!(Settings::load(&path).unwrap().pose.knee, 70.0);
 }

@@ -391,6 +391,14 @@ impl OptimizeSettings {
         if self.duration_max < self.duration_min {
             return bad("duration_max", "must not be below duration_min");
         }
+        if self.duration_max > crate::settings::MAX_DURATION_S {
+            // A settings file takes no longer duration.
+            let most = crate::settings::MAX_DURATION_S;
+            return bad(
+                "duration_max",
+                &format!("must be at most {most} s (a push-off lasts under a second)"),
+            );
+        }
         if !(self.friction_coefficient.is_finite() && self.friction_coefficient >= 0.0) {
             return bad("friction_coefficient", "must not be negative");
         }
