@@ -53,11 +53,11 @@ pub struct SimulateArgs {
     /// (explicit Dormand-Prince 5(4)).
     #[arg(long, default_value_t = Integrator::Radau, value_parser = parse_integrator, value_name = "radau|bdf|dopri")]
     pub integrator: Integrator,
-    /// Relative tolerance of the integrator.
-    #[arg(long, default_value_t = DEFAULT_RTOL, value_name = "X", allow_hyphen_values = true)]
+    /// Relative tolerance of the integrator [default: 1e-8].
+    #[arg(long, default_value_t = DEFAULT_RTOL, hide_default_value = true, value_name = "X", allow_hyphen_values = true)]
     pub rtol: f64,
-    /// Absolute tolerance of the integrator (rad, rad/s).
-    #[arg(long, default_value_t = DEFAULT_ATOL, value_name = "X", allow_hyphen_values = true)]
+    /// Absolute tolerance of the integrator (rad, rad/s) [default: 1e-9].
+    #[arg(long, default_value_t = DEFAULT_ATOL, hide_default_value = true, value_name = "X", allow_hyphen_values = true)]
     pub atol: f64,
     /// Output step of the time series (timeseries.csv, the plots), s. The
     /// report's extremes and checks are read at this step or 1 ms,
@@ -262,7 +262,10 @@ pub fn run_init(args: &InitArgs) -> ExitCode {
         Ok(s) => s,
         Err(e) => return fail(EXIT_USAGE, &e.to_string()),
     };
-    for w in saturated_static_torques(&settings) {
+    for w in body_warnings(&settings.model())
+        .into_iter()
+        .chain(saturated_static_torques(&settings))
+    {
         crate::print_err!("warning: {w}");
     }
     match &args.output {
@@ -310,6 +313,39 @@ fn pose_warnings(pose: &Pose) -> Vec<String> {
             )
         })
         .collect()
+}
+
+/// Standing mass-centre height of a human body, m: a small child's to far
+/// above the tallest adult's (the lab's subject: 1.07 m). Outside it a length was most
+/// likely typed in another unit (45.8 for a 0.458 m shank gave 41 m).
+const HUMAN_STANDING_COM_M: (f64, f64) = (0.3, 2.0);
+/// Total mass of a human body, kg (the lab's subject: 82.3 kg); outside it
+/// a mass was most likely typed in grams (`--param m_trunk=65000`).
+const HUMAN_MASS_KG: (f64, f64) = (10.0, 400.0);
+
+/// A sentence for a body no human has (the model file's parameters with
+/// the settings' `[model]` values): allowed, but most likely a unit slip.
+fn body_warnings(model: &crate::eom::Model) -> Vec<String> {
+    let standing = model.com(&simulate::Joints::zeros()).y;
+    let mass = model.total_mass();
+    let mut w = Vec::new();
+    let (lo, hi) = HUMAN_STANDING_COM_M;
+    if !(lo..=hi).contains(&standing) {
+        w.push(format!(
+            "the body's mass centre stands {} m high (the lab's subject: 1.07 m; a human's \
+             is within {lo}-{hi} m): is a length in the model file or [model] in another unit?",
+            settings::readable(standing)
+        ));
+    }
+    let (lo, hi) = HUMAN_MASS_KG;
+    if !(lo..=hi).contains(&mass) {
+        w.push(format!(
+            "the body weighs {} kg (the lab's subject: 82.3 kg; a human within {lo}-{hi} kg): \
+             is a mass in the model file or [model] in another unit?",
+            settings::readable(mass)
+        ));
+    }
+    w
 }
 
 /// The JSON report of `jumper simulate --json`: the summary's keys at the top
@@ -428,6 +464,10 @@ pub fn run_simulate(args: &SimulateArgs) -> ExitCode {
     // First: the likely cause of the warnings after it.
     if statics::static_hold_is_stale(&settings) {
         warnings.insert(0, stale_hold_warning(&args.settings));
+    }
+    // Before everything: a body in the wrong units explains the rest.
+    for (i, w) in body_warnings(jumper.model()).into_iter().enumerate() {
+        warnings.insert(i, w);
     }
     let verdict = Verdict::of(&result.summary, &excursions, &beyond, error.is_some());
     let error_text = error

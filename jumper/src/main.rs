@@ -15,8 +15,9 @@ use jumper::eom::{self, NQ};
     about = "Simulation Lab #1: dynamic simulation of jumping",
     long_about = "Simulation Lab #1: dynamic simulation of jumping with a four-segment planar \
                   jumper (foot, shank, thigh, trunk) driven by four net joint torques.\n\n\
-                  Angles are in radians on the command line unless a flag says degrees; \
-                  joint angles are relative and positive in flexion, torques positive in extension."
+                  Pose angles (settings files, `init`) are in degrees; `eom`'s states and \
+                  the CSV time series are in radians. Joint angles are relative and positive \
+                  in flexion, torques positive in extension."
 )]
 struct Cli {
     #[command(subcommand)]
@@ -47,7 +48,7 @@ enum Command {
     /// Open the interactive simulator (the default when no command is given).
     Gui {
         /// A settings file to load at start.
-        #[arg(long, value_name = "FILE")]
+        #[arg(long, short = 's', value_name = "FILE")]
         settings: Option<std::path::PathBuf>,
         /// Close the window by itself after N seconds (smoke test of the display).
         #[arg(long, value_name = "N", value_parser = parse_smoke_seconds)]

@@ -788,7 +788,7 @@ pub fn check_options(options: &SimOptions, duration: f64) -> Result<(), SimError
     let bad = |m: String| Err(SimError::new(SimErrorKind::InvalidOptions(m), 0.0));
     for (name, v) in [("rtol", options.rtol), ("atol", options.atol)] {
         if !(v.is_finite() && v > 0.0) {
-            return bad(format!("{name} = {v} must be a positive number"));
+            return bad(format!("{name} = {v:e} must be a positive number"));
         }
     }
     // Both are fractions or amounts of a state (rad, rad/s, activations):
@@ -799,13 +799,13 @@ pub fn check_options(options: &SimOptions, duration: f64) -> Result<(), SimError
     ] {
         if v >= 1.0 {
             return bad(format!(
-                "{name} = {v} must be below 1 ({what}): no digit of the result would be controlled"
+                "{name} = {v:e} must be below 1 ({what}): no digit of the result would be controlled"
             ));
         }
     }
     if options.rtol < 1e-14 {
         return bad(format!(
-            "rtol = {} is below what double precision can deliver (at least 1e-14)",
+            "rtol = {:e} is below what double precision can deliver (at least 1e-14)",
             options.rtol
         ));
     }

@@ -774,3 +774,52 @@ fn init_does_not_replace_an_existing_file_unless_asked() {
     run_ok(["init", "--knee", "70", "-o", p, "--force"]);
     assert_eq!(Settings::load(&path).unwrap().pose.knee, 70.0);
 }
+
+/// `simulate --help` gives the default tolerances as the constants are,
+/// in exponent form (clap's own default printed 0.00000001).
+#[test]
+fn simulate_help_gives_the_default_tolerances() {
+    use jumper::simulate::{DEFAULT_ATOL, DEFAULT_RTOL};
+    let help = String::from_utf8(run_ok(["simulate", "--help"]).stdout).unwrap();
+    for (flag, v) in [("rtol", DEFAULT_RTOL), ("atol", DEFAULT_ATOL)] {
+        let want = format!("[default: {v:e}]");
+        let line = help
+            .lines()
+            .skip_while(|l| !l.contains(&format!("--{flag}")))
+            .take(3)
+            .collect::<Vec<_>>()
+            .join(" ");
+        assert!(line.contains(&want), "--{flag}: {line}");
+    }
+    assert!(!help.contains("0.00000001"), "{help}");
+}
+
+/// A body no human has is most likely a unit slip (grams for kilograms, a
+/// shank of 4.5 m): `init` and `simulate` say so, first, and still run.
+#[test]
+fn a_body_in_the_wrong_units_is_warned_about() {
+    let dir = scratch("body-units");
+    for (param, what) in [
+        ("m_trunk=65000", "the body weighs"),
+        ("l_shank=4.5", "mass centre stands"),
+    ] {
+        let path = dir.join("body.toml");
+        let p = path.to_str().unwrap();
+        let out = run_ok(["init", "--param", param, "-o", p, "--force"]);
+        let err = String::from_utf8(out.stderr).unwrap();
+        assert!(
+            err.contains(what) && err.contains("another unit"),
+            "{param}: {err}"
+        );
+        let report = String::from_utf8(run(["simulate", "--settings", p]).stdout).unwrap();
+        let first = report.lines().find(|l| l.starts_with("warning")).unwrap();
+        assert!(first.contains(what), "{param}: {report}");
+    }
+    // The lab's body is a human's.
+    let out = run_ok(["simulate", "--settings", &example("task1-no-passive")]);
+    assert!(
+        !String::from_utf8(out.stdout)
+            .unwrap()
+            .contains("another unit")
+    );
+}
