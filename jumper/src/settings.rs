@@ -761,7 +761,13 @@ pub enum SettingsErrorKind {
     /// The `format` string is not [`FORMAT`].
     WrongFormat { found: String },
     /// A control curve without exactly [`NODES`] nodes.
-    WrongNodeCount { curve: String, found: usize },
+    WrongNodeCount {
+        curve: String,
+        found: usize,
+        /// The array has a digit, a comma and a digit (`135,5`): a decimal
+        /// comma read as two numbers.
+        decimal_comma: bool,
+    },
     /// A NaN or infinite number.
     NonFinite { key: String, found: f64 },
     /// `controls.duration` is zero or negative.
@@ -833,12 +839,16 @@ impl fmt::Display for SettingsErrorKind {
                 "`format` is \"{found}\", expected \"{FORMAT}\" (not a jumper settings file, \
                  or one of another version)"
             ),
-            WrongNodeCount { curve, found } => write!(
+            WrongNodeCount {
+                curve,
+                found,
+                decimal_comma,
+            } => write!(
                 f,
                 "`{curve}` has {found} node{}, expected {NODES}{}",
                 if *found == 1 { "" } else { "s" },
                 // `[85,0, 85,0, ...]` reads as twice the numbers.
-                if *found == 2 * NODES {
+                if *found == 2 * NODES || *decimal_comma {
                     " (a decimal comma? numbers take a point: 85.0, not 85,0)"
                 } else {
                     ""
@@ -901,7 +911,20 @@ impl Problem {
     }
 
     fn locate(self, text: &str, origin: &str, spans: &Spans) -> SettingsError {
-        let mut error = SettingsError::new(origin, self.kind);
+        let mut kind = self.kind;
+        if let SettingsErrorKind::WrongNodeCount {
+            curve,
+            decimal_comma,
+            ..
+        } = &mut kind
+        {
+            *decimal_comma = spans
+                .0
+                .get(curve.as_str())
+                .and_then(|span| text.get(span.clone()))
+                .is_some_and(has_decimal_comma);
+        }
+        let mut error = SettingsError::new(origin, kind);
         // The key's own span when it was read key by key; else its line in
         // its table; else the nearest table's span.
         let offset = spans
@@ -917,6 +940,15 @@ impl Problem {
         }
         error
     }
+}
+
+/// Whether `array` (its text) has a digit, a comma and a digit with no space:
+/// `[135,5, 140.0, ...]`, a decimal comma.
+fn has_decimal_comma(array: &str) -> bool {
+    array
+        .as_bytes()
+        .windows(3)
+        .any(|w| w[0].is_ascii_digit() && w[1] == b',' && w[2].is_ascii_digit())
 }
 
 /// Where `key` (dotted: `optimize.envelope.knee.extension_t0`) is written
@@ -988,7 +1020,14 @@ fn toml_error(error: toml::de::Error, text: &str, origin: &str) -> SettingsError
         SettingsErrorKind::UnknownKey {
             key: child(name),
             message: match expected.strip_prefix(", ") {
-                Some(e) if !e.is_empty() => e.to_string(),
+                Some(e) if !e.is_empty() => {
+                    // "expected one of `a`, `b`": the names are every other piece.
+                    let names = e.split('`').skip(1).step_by(2);
+                    match model_dsl::closest(name, names) {
+                        Some(c) => format!("did you mean `{c}`? {e}"),
+                        None => e.to_string(),
+                    }
+                }
                 _ => "not in the schema".to_string(),
             },
         }
@@ -998,10 +1037,16 @@ fn toml_error(error: toml::de::Error, text: &str, origin: &str) -> SettingsError
     } else if let Some(key) = path {
         SettingsErrorKind::InvalidValue { key, message }
     } else {
-        let hint = error.span().and_then(|span| syntax_hint(text, span.start));
+        let at = error.span().map(|span| span.start);
+        let hint = at.and_then(|offset| syntax_hint(text, offset));
+        let message = match hint {
+            Some(hint) => format!("{message} ({hint})"),
+            None => message,
+        };
         SettingsErrorKind::Toml {
-            message: match hint {
-                Some(hint) => format!("{message} ({hint})"),
+            // The parser's syntax errors do not say whose value it was.
+            message: match at.and_then(|offset| key_at(text, offset)) {
+                Some(key) => format!("`{key}`: {message}"),
                 None => message,
             },
         }
@@ -1041,7 +1086,35 @@ fn syntax_hint(text: &str, offset: usize) -> Option<&'static str> {
     if in_array && words.len() > 1 && words.iter().all(|w| w.parse::<f64>().is_ok()) {
         return Some("a comma is missing between two numbers");
     }
+    const NOT_BOOLEANS: [&str; 8] = ["yes", "no", "on", "off", "y", "n", "True", "False"];
+    if let [word] = words[..]
+        && NOT_BOOLEANS.contains(&word)
+    {
+        return Some("a switch is `true` or `false`");
+    }
     None
+}
+
+/// The dotted key whose line holds byte `offset` (`passive.ground` for
+/// `ground = yes` under `[passive]`), if the line is `key = value`.
+fn key_at(text: &str, offset: usize) -> Option<String> {
+    let before = text.get(..offset)?;
+    let start = before.rfind('\n').map_or(0, |i| i + 1);
+    let line = text[start..].lines().next()?;
+    let key = line.split_once('=')?.0.trim();
+    if key.is_empty() || key.starts_with(['#', '[']) {
+        return None;
+    }
+    // The last table header above the line.
+    let table = text[..start].lines().rev().find_map(|l| {
+        let l = l.trim();
+        let name = l.strip_prefix('[')?.split(']').next()?;
+        (!l.starts_with("[[")).then(|| name.trim().to_string())
+    });
+    Some(match table {
+        Some(t) if !t.is_empty() => format!("{t}.{key}"),
+        _ => key.to_string(),
+    })
 }
 
 /// The dotted key path the TOML parser attaches to a deserialization error.
@@ -1191,6 +1264,8 @@ fn nodes_array(
             SettingsErrorKind::WrongNodeCount {
                 curve: key.to_string(),
                 found: nodes.len(),
+                // Set from the text by `Problem::locate`.
+                decimal_comma: false,
             },
         ));
     }
@@ -1753,11 +1828,45 @@ hip   = [100, 100, 100, 100, 100, 100, 100, 100, 100, 100]
         );
     }
 
+    /// The slips a student makes by hand, each named with its key and the
+    /// likely fix: a bare word for a switch, a key given twice, a decimal
+    /// comma in a curve, a misspelt `[optimize]` key.
+    #[test]
+    fn hand_slips_name_their_key_and_fix() {
+        let e = load_err(&with("ground = false", "ground = yes"));
+        assert_eq!(e.line, Some(7));
+        let m = e.to_string();
+        assert!(m.contains("`passive.ground`:"), "{m}");
+        assert!(m.contains("a switch is `true` or `false`"), "{m}");
+
+        let e = load_err(&with("duration = 0.5", "duration = 0.5\nankle = [1, 2]"));
+        assert_eq!(e.line, Some(13));
+        let m = e.to_string();
+        assert!(m.contains("`controls.ankle`: duplicate key"), "{m}");
+
+        let e = load_err(&with("[136.0, 136.0,", "[136,5, 136.0,"));
+        let m = e.to_string();
+        assert!(
+            m.contains("has 11 nodes") && m.contains("a decimal comma?"),
+            "{m}"
+        );
+        // Eleven numbers with spaces after the commas are only a count.
+        let e = load_err(&with("[136.0, 136.0,", "[136.0, 1.0, 136.0,"));
+        assert!(!e.to_string().contains("decimal comma"), "{e}");
+
+        let e = load_err(&format!(
+            "{SCHEMA_EXAMPLE}[optimize]\nfree_curvs = [\"knee\"]\n"
+        ));
+        let m = e.to_string();
+        assert!(m.contains("unknown key `optimize.free_curvs`"), "{m}");
+        assert!(m.contains("did you mean `free_curves`?"), "{m}");
+    }
+
     #[test]
     fn wrong_node_counts_name_the_curve() {
         let e = load_err(&with("[37.0, 37.0, ", "[37.0, "));
         assert!(matches!(&e.kind,
-            SettingsErrorKind::WrongNodeCount { curve, found: 9 } if curve == "controls.ankle"));
+            SettingsErrorKind::WrongNodeCount { curve, found: 9, .. } if curve == "controls.ankle"));
         assert_eq!(e.line, Some(12));
         assert_eq!(
             e.to_string(),
