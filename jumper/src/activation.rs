@@ -309,6 +309,10 @@ impl PeakTorques {
     /// speeds `u` (N m, positive in extension).
     #[inline]
     pub fn torques_of(&self, u: &Joints, a: &[f64]) -> Joints {
+        // One length check, not one per index.
+        let Ok(a) = <&[f64; 2 * NQ]>::try_from(a) else {
+            return Joints::repeat(f64::NAN);
+        };
         Joints::from_fn(|j, _| {
             let (ext, flex) = self.maxima(j, u[j]);
             ext * a[j] - flex * a[NQ + j]
@@ -481,6 +485,12 @@ impl ActuatorModel<N_STATES> for ActivatedJumper<'_> {
         own: &[f64],
         rates: &mut [f64],
     ) {
+        let (Ok(own), Ok(rates)) = (
+            <&[f64; 2 * NQ]>::try_from(own),
+            <&mut [f64; 2 * NQ]>::try_from(rates),
+        ) else {
+            return;
+        };
         let (x_ext, x_flex) = self.excitations(t);
         for j in 0..NQ {
             rates[j] = self.dynamics.rate(x_ext[j], own[j]);
@@ -496,9 +506,11 @@ impl ActuatorModel<N_STATES> for ActivatedJumper<'_> {
         csv_header()
     }
 
-    fn series(&self, _jumper: &Jumper, t: f64, own: &[f64]) -> Vec<f64> {
+    fn series(&self, _jumper: &Jumper, t: f64, own: &[f64], out: &mut Vec<f64>) {
         let (x_ext, x_flex) = self.excitations(t);
-        x_ext.iter().chain(&x_flex).chain(own).copied().collect()
+        out.extend_from_slice(x_ext.as_slice());
+        out.extend_from_slice(x_flex.as_slice());
+        out.extend_from_slice(own);
     }
 }
 

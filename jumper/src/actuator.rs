@@ -68,26 +68,55 @@ pub trait ActuatorModel<const N: usize> {
         self.state_names()
     }
 
-    /// The model's series at one output sample, in the order of
-    /// [`ActuatorModel::series_names`]; by default its states.
-    fn series(&self, _jumper: &Jumper, _t: f64, own: &[f64]) -> Vec<f64> {
-        own.to_vec()
+    /// Appends the model's series at one output sample to `out`, in the
+    /// order of [`ActuatorModel::series_names`]; by default its states.
+    fn series(&self, _jumper: &Jumper, _t: f64, own: &[f64], out: &mut Vec<f64>) {
+        out.extend_from_slice(own);
     }
 }
 
 /// A model's own series at the output samples: one row per sample, in
-/// the order of `names`.
+/// the order of `names`, stored row after row (one allocation for the run,
+/// not one per sample).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ModelSeries {
     pub names: Vec<String>,
-    pub rows: Vec<Vec<f64>>,
+    values: Vec<f64>,
 }
 
 impl ModelSeries {
+    /// The series of `names`, no rows yet.
+    pub fn new(names: Vec<String>) -> Self {
+        ModelSeries {
+            names,
+            values: Vec::new(),
+        }
+    }
+
+    /// Number of rows (samples).
+    pub fn len(&self) -> usize {
+        self.values.len().checked_div(self.names.len()).unwrap_or(0)
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Row `i` (sample `i`), one value per name.
+    pub fn row(&self, i: usize) -> Option<&[f64]> {
+        let width = self.names.len();
+        self.values.get(i * width..(i + 1) * width)
+    }
+
+    /// Every row in order.
+    pub fn rows(&self) -> impl Iterator<Item = &[f64]> {
+        self.values.chunks_exact(self.names.len().max(1))
+    }
+
     /// The column called `name`, one value per sample.
     pub fn column(&self, name: &str) -> Option<Vec<f64>> {
         let k = self.names.iter().position(|n| n == name)?;
-        Some(self.rows.iter().map(|r| r[k]).collect())
+        Some(self.rows().map(|r| r[k]).collect())
     }
 }
 
@@ -263,10 +292,14 @@ fn result_of<A: ActuatorModel<N>, const N: usize>(
         .clone()
         .map(|(t, y)| Sample::under(jumper, t, &skeleton(y), ode.torques(t, y)))
         .collect();
-    let series = ModelSeries {
-        names: model.series_names(),
-        rows: at.map(|(t, y)| model.series(jumper, t, own(y))).collect(),
-    };
+    let mut series = ModelSeries::new(model.series_names());
+    let width = series.names.len();
+    series.values.reserve(width * solution.t.len());
+    for (i, (t, y)) in at.enumerate() {
+        model.series(jumper, t, own(y), &mut series.values);
+        // One value per name, whatever the model wrote (a shortfall is NaN).
+        series.values.resize(width * (i + 1), f64::NAN);
+    }
     SimResult {
         model_series: Some(series),
         ..simulate::result_of_samples(jumper, options, limits, samples, solution, None)

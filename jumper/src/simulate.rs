@@ -1172,7 +1172,7 @@ pub fn write_csv(result: &SimResult, out: &mut impl Write) -> io::Result<()> {
         }
         s.com.iter().chain(&s.com_velocity).for_each(|&x| push(x));
         s.points.iter().flatten().for_each(|&x| push(x));
-        if let Some(row) = result.model_series.as_ref().and_then(|m| m.rows.get(i)) {
+        if let Some(row) = result.model_series.as_ref().and_then(|m| m.row(i)) {
             row.iter().for_each(|&x| push(x));
         }
         writeln!(out, "{line}")?;

@@ -89,21 +89,22 @@ fn the_series_are_the_lagged_torques_and_follow_their_equation() {
             "T_lagged_hip"
         ]
     );
-    assert_eq!(series.rows.len(), result.samples.len());
+    assert_eq!(series.len(), result.samples.len());
     let mut csv = Vec::new();
     simulate::write_csv(&result, &mut csv).unwrap();
     let csv = String::from_utf8(csv).unwrap();
     assert!(csv.lines().next().unwrap().ends_with(",T_lagged_hip"));
-    for (s, row) in result.samples.iter().zip(&series.rows) {
-        assert_eq!(s.actuator.as_slice(), row.as_slice(), "t = {}", s.t);
+    for (s, row) in result.samples.iter().zip(series.rows()) {
+        assert_eq!(s.actuator.as_slice(), row, "t = {}", s.t);
     }
     // Simpson's rule over each pair of 1 ms intervals:
     // T(t2) - T(t0) = (t2 - t0) / 6 (f0 + 4 f1 + f2), f = (T_curve - T) / tau.
     let rate = |t: f64, torque: f64, j: usize| (jumper.actuator_torques(t)[j] - torque) / tau;
     let mut worst: f64 = 0.0;
-    for (w, rows) in result.samples.windows(3).zip(series.rows.windows(3)) {
+    let rows: Vec<&[f64]> = series.rows().collect();
+    for (w, rows) in result.samples.windows(3).zip(rows.windows(3)) {
         let dt = w[2].t - w[0].t;
-        let (t, lo, mid, hi) = ([w[0].t, w[1].t, w[2].t], &rows[0], &rows[1], &rows[2]);
+        let (t, lo, mid, hi) = ([w[0].t, w[1].t, w[2].t], rows[0], rows[1], rows[2]);
         for (j, ((&a, &b), &c)) in lo.iter().zip(mid).zip(hi).enumerate() {
             let f = [rate(t[0], a, j), rate(t[1], b, j), rate(t[2], c, j)];
             let simpson = dt / 6.0 * (f[0] + 4.0 * f[1] + f[2]);
@@ -195,8 +196,5 @@ fn a_non_finite_model_torque_is_named_and_the_run_before_it_kept() {
     let partial = err.partial.expect("the run before the failure");
     let last = partial.samples.last().unwrap().t;
     assert!((0.19..=0.2).contains(&last), "last sample at {last}");
-    assert_eq!(
-        partial.model_series.unwrap().rows.len(),
-        partial.samples.len()
-    );
+    assert_eq!(partial.model_series.unwrap().len(), partial.samples.len());
 }
