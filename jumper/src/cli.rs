@@ -20,7 +20,7 @@ use crate::simulate::{
     SimError, SimOptions, SimResult,
 };
 use crate::statics;
-use crate::summary::{JOINT_RANGES, Summary};
+use crate::summary::{JOINT_RANGES, Summary, Verdict};
 
 /// `jumper optimize` (issue 6) lives with the optimizer.
 pub use crate::optimize::cli::{OptimizeArgs, run_optimize};
@@ -568,66 +568,6 @@ fn failure_text(path: &Path, settings: &Settings, e: &SimError) -> String {
     }
 }
 
-/// The report's last word on the motion (`verdict` in the JSON).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-enum Verdict {
-    /// The ground never pulls, joints in range, torques inside their
-    /// envelopes, clean take-off.
-    Jump,
-    /// A motion a body could make, but the final forces are not near zero.
-    NoTakeOff,
-    /// A check of a real motion fails (see the warnings).
-    NotPossible,
-    /// The integration stopped early: no verdict on a motion not simulated
-    /// to its end.
-    Partial,
-}
-
-impl Verdict {
-    /// The verdict on a run: `partial` when it failed before its end; a
-    /// node beyond its joint's peak fails the envelope check even where no
-    /// output sample shows it.
-    fn of(
-        summary: &Summary,
-        excursions: &[Excursion],
-        beyond: &[NodeBeyondPeak],
-        partial: bool,
-    ) -> Self {
-        if partial {
-            return Verdict::Partial;
-        }
-        match (
-            summary.is_possible() && excursions.is_empty() && beyond.is_empty(),
-            summary.clean_takeoff(),
-        ) {
-            (true, true) => Verdict::Jump,
-            (true, false) => Verdict::NoTakeOff,
-            (false, _) => Verdict::NotPossible,
-        }
-    }
-
-    /// The report's line.
-    fn line(self) -> &'static str {
-        match self {
-            Verdict::Jump => {
-                "verdict              a jump a body could make: the ground never pulls, joints in \
-                 range, torques inside their envelopes, clean take-off\n"
-            }
-            Verdict::NoTakeOff => {
-                "verdict              a motion a body could make, but no take-off at the end \
-                 (the final forces are not near zero)\n"
-            }
-            Verdict::NotPossible => {
-                "verdict              not a motion a body could make (see the warnings)\n"
-            }
-            Verdict::Partial => {
-                "verdict              none: the integration stopped before the end (PARTIAL RUN)\n"
-            }
-        }
-    }
-}
-
 /// The report's lines on what the file changes about the jumper: its
 /// `[model]` overrides and its activation dynamics.
 pub(crate) fn settings_lines(settings: &Settings) -> Vec<String> {
@@ -669,7 +609,7 @@ fn text_report(
     for w in warnings {
         text.push_str(&format!("warning              {w}\n"));
     }
-    text.push_str(verdict.line());
+    text.push_str(&format!("verdict              {}\n", verdict.describe()));
     text.push_str(&format!(
         "integrator           {} (rtol {:e}, atol {:e}): {} steps ({} rejected), {} f evals, {} Jacobians, {} LU\n",
         s.integrator,

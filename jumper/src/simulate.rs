@@ -895,10 +895,22 @@ fn recorded<const N: usize>(
 }
 
 /// The output times: 0, step, 2 step, ... and always the final time.
+/// A step that is a whole fraction of a second (1 ms) gives each time as
+/// `i / 1000`, the double nearest `i` ms, which prints as such (`0.144`;
+/// `144 * 0.001` is 0.14400000000000002 in the CSV and JSON).
 pub fn output_times(duration: f64, step: f64) -> Vec<f64> {
     // Count whole steps with a little slack so 0.5 / 0.001 gives 500, not 499.
     let n = (duration / step * (1.0 + 1e-12)).floor() as usize;
-    let mut times: Vec<f64> = (0..=n).map(|i| (i as f64 * step).min(duration)).collect();
+    let per_second = (1.0 / step).round();
+    let whole = per_second >= 1.0 && (per_second * step - 1.0).abs() <= 1e-12;
+    let time = |i: usize| {
+        if whole {
+            i as f64 / per_second
+        } else {
+            i as f64 * step
+        }
+    };
+    let mut times: Vec<f64> = (0..=n).map(|i| time(i).min(duration)).collect();
     match times.last_mut() {
         Some(last) if duration - *last <= 1e-9 * duration => *last = duration,
         _ => times.push(duration),
@@ -1183,6 +1195,22 @@ pub fn write_csv(result: &SimResult, out: &mut impl Write) -> io::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn output_times_print_as_the_decimals_they_are() {
+        let times = output_times(0.5, 1e-3);
+        assert_eq!(times.len(), 501);
+        assert_eq!(times[500], 0.5);
+        for (i, t) in times.iter().enumerate() {
+            // At most three decimals in the shortest round-trip form, as
+            // the CSV and JSON print it, and within an ulp of i ms.
+            assert!(format!("{t:?}").len() <= 5, "{t:?}");
+            assert!((t - i as f64 * 1e-3).abs() <= f64::EPSILON * t, "{t}");
+        }
+        // A step that is no whole fraction of a second keeps `i step`.
+        let thirds = output_times(1.0, 0.3);
+        assert_eq!(thirds, vec![0.0, 0.3, 0.6, 0.8999999999999999, 1.0]);
+    }
 
     #[test]
     fn takeoff_event_value_is_the_normal_force_from_either_path() {

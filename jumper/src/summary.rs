@@ -4,6 +4,7 @@
 use serde::Serialize;
 use std::fmt::Write;
 
+use crate::optimize::envelope::{Excursion, NodeBeyondPeak};
 use crate::passive;
 use crate::settings::CURVES;
 use crate::simulate::{Jumper, Sample};
@@ -437,6 +438,62 @@ impl Summary {
             }
         }
         s
+    }
+}
+
+/// The report's last word on the motion (`verdict` in the JSON).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Verdict {
+    /// The ground never pulls, joints in range, torques inside their
+    /// envelopes, clean take-off.
+    Jump,
+    /// A motion a body could make, but the final forces are not near zero.
+    NoTakeOff,
+    /// A check of a real motion fails (see the warnings).
+    NotPossible,
+    /// The integration stopped early: no verdict on a motion not simulated
+    /// to its end.
+    Partial,
+}
+
+impl Verdict {
+    /// The verdict on a run: `partial` when it failed before its end; a
+    /// node beyond its joint's peak fails the envelope check even where no
+    /// output sample shows it.
+    pub fn of(
+        summary: &Summary,
+        excursions: &[Excursion],
+        beyond: &[NodeBeyondPeak],
+        partial: bool,
+    ) -> Self {
+        if partial {
+            return Verdict::Partial;
+        }
+        match (
+            summary.is_possible() && excursions.is_empty() && beyond.is_empty(),
+            summary.clean_takeoff(),
+        ) {
+            (true, true) => Verdict::Jump,
+            (true, false) => Verdict::NoTakeOff,
+            (false, _) => Verdict::NotPossible,
+        }
+    }
+
+    /// What it says, in a sentence.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Verdict::Jump => {
+                "a jump a body could make: the ground never pulls, joints in range, torques \
+                 inside their envelopes, clean take-off"
+            }
+            Verdict::NoTakeOff => {
+                "a motion a body could make, but no take-off at the end (the final forces are \
+                 not near zero)"
+            }
+            Verdict::NotPossible => "not a motion a body could make (see the warnings)",
+            Verdict::Partial => "none: the integration stopped before the end (a partial run)",
+        }
     }
 }
 

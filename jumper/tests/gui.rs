@@ -374,6 +374,11 @@ fn an_integration_failure_shows_a_message() {
             .is_some_and(|r| r.duration() == 0.5)
     );
     assert!(h.query_by_label_contains("PARTIAL RUN").is_some());
+    assert!(
+        h.query_by_label_contains("none: the integration stopped before the end")
+            .is_some(),
+        "the verdict of a partial run"
+    );
     // A partial run is neither pinned nor exported as a report.
     assert!(h.get_by_label("Pin run").accesskit_node().is_disabled());
     let dir = tempfile::tempdir().unwrap();
@@ -1171,4 +1176,34 @@ fn a_typed_nan_is_refused() {
         75.0,
         "a number typed is taken"
     );
+}
+
+/// The report's verdict is the one `jumper simulate` gives the same file:
+/// a clean, possible jump (the best known jump with ligaments) and the
+/// hand-made task-1 push-off, which the ground would have to pull.
+#[test]
+fn the_report_gives_the_command_lines_verdict() {
+    let dir = env!("CARGO_MANIFEST_DIR");
+    for (file, name, text) in [
+        (
+            "benches/best-known/ligament.toml",
+            "jump",
+            "a jump a body could make",
+        ),
+        (
+            "examples/settings/task1-no-passive.toml",
+            "not_possible",
+            "not a motion a body could make",
+        ),
+    ] {
+        let path = format!("{dir}/{file}");
+        let h = harness(JumperApp::with_settings(Settings::load(&path).unwrap()));
+        assert!(h.query_by_label_contains(text).is_some(), "{file}: {text}");
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_jumper"))
+            .args(["simulate", "--json", "--settings", &path])
+            .output()
+            .unwrap();
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["verdict"], name, "{file}");
+    }
 }

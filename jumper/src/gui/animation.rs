@@ -275,6 +275,14 @@ impl JumperApp {
                     .monospace(),
                 );
                 ui.end_row();
+                let verdict =
+                    crate::summary::Verdict::of(s, &run.excursions, &run.beyond_peak, partial);
+                ui.label("Verdict").on_hover_text(
+                    "Whether a body could make this motion and take off at the end \
+                     (the warnings say which check fails)",
+                );
+                ui.label(verdict.describe());
+                ui.end_row();
                 ui.label("Passive torques");
                 ui.label(passive_text(&run.settings.passive));
                 ui.end_row();
