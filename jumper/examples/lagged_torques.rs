@@ -15,10 +15,10 @@
 
 use jumper::actuator::{self, ActuatorModel};
 use jumper::settings::{CURVES, Settings};
-use jumper::simulate::{self, Joints, Jumper, NY, SimError, SimOptions, SimResult};
+use jumper::simulate::{self, Joints, Jumper, NQ, NY, SimError, SimOptions, SimResult};
 
 /// States: the jumper's eight, then the four lagged torques.
-pub const N: usize = NY + 4;
+pub const N: usize = NY + NQ;
 
 /// Torques that lag their curves by a time constant.
 pub struct Lagged {
@@ -51,7 +51,7 @@ impl ActuatorModel<N> for Lagged {
         rates: &mut [f64],
     ) {
         let curves = jumper.actuator_torques(t);
-        for j in 0..4 {
+        for j in 0..NQ {
             rates[j] = (curves[j] - own[j]) / self.tau;
         }
     }
@@ -91,6 +91,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         lagged.summary.max_jump_height,
         lagged.summary.max_normal_force,
         lagged.stats.accepted_steps
+    );
+    // The lab's whole report of the lagged jump, as `jumper simulate` gives it.
+    println!(
+        "\n{}",
+        jumper::cli::lab_report(path.as_ref(), &settings, &lagged, None)
     );
     Ok(())
 }

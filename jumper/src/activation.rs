@@ -506,7 +506,14 @@ impl ActuatorModel<N_STATES> for ActivatedJumper<'_> {
         csv_header()
     }
 
-    fn series(&self, _jumper: &Jumper, t: f64, own: &[f64], out: &mut Vec<f64>) {
+    fn series(
+        &self,
+        _jumper: &Jumper,
+        t: f64,
+        _qu: (&Joints, &Joints),
+        own: &[f64],
+        out: &mut Vec<f64>,
+    ) {
         let (x_ext, x_flex) = self.excitations(t);
         out.extend_from_slice(x_ext.as_slice());
         out.extend_from_slice(x_flex.as_slice());
@@ -793,5 +800,5 @@ pub fn simulate_with_activation(
     let duration = jumper.duration();
     validate_inputs(dynamics, peaks, options, duration)?;
     let model = ActivatedJumper::new(jumper, dynamics, peaks)?;
-    actuator::simulate_actuated(jumper, &model, options)
+    actuator::drive(jumper, &model, options)
 }

@@ -68,9 +68,18 @@ pub trait ActuatorModel<const N: usize> {
         self.state_names()
     }
 
-    /// Appends the model's series at one output sample to `out`, in the
-    /// order of [`ActuatorModel::series_names`]; by default its states.
-    fn series(&self, _jumper: &Jumper, _t: f64, own: &[f64], out: &mut Vec<f64>) {
+    /// Appends the model's series at one output sample (time `t`, joint
+    /// angles and speeds `qu`) to `out`, in the order of
+    /// [`ActuatorModel::series_names`] (a muscle's force or fibre velocity
+    /// needs `q` and `u`); by default its states.
+    fn series(
+        &self,
+        _jumper: &Jumper,
+        _t: f64,
+        _qu: (&Joints, &Joints),
+        own: &[f64],
+        out: &mut Vec<f64>,
+    ) {
         out.extend_from_slice(own);
     }
 }
@@ -100,6 +109,14 @@ impl ModelSeries {
 
     pub fn is_empty(&self) -> bool {
         self.len() == 0
+    }
+
+    /// Appends a row: one value per name (a short row is padded with NaN,
+    /// a long one cut).
+    pub fn push_row(&mut self, row: &[f64]) {
+        let end = self.values.len() + self.names.len();
+        self.values.extend_from_slice(row);
+        self.values.resize(end, f64::NAN);
     }
 
     /// Row `i` (sample `i`), one value per name.
@@ -220,8 +237,30 @@ impl<A: ActuatorModel<N>, const N: usize> OdeProblem<Const<N>> for Actuated<'_, 
 /// with the lab's Jacobian reuse and second-order structure (`q' = u`), and
 /// steps that end on the model's breakpoints. A failure keeps the samples
 /// before it. No step record or replay (the SQP's replayed differences are
-/// for the eight-state jumper).
+/// for the eight-state jumper). Settings with an `[activation]` table are
+/// refused: that is an actuator model of its own.
 pub fn simulate_actuated<A: ActuatorModel<N>, const N: usize>(
+    jumper: &Jumper,
+    model: &A,
+    options: &SimOptions,
+) -> Result<SimResult, SimError> {
+    if jumper.activation().is_some() {
+        // Two actuator models at once: the table's would be ignored.
+        return Err(SimError::new(
+            SimErrorKind::InvalidSettings(
+                "the settings have an [activation] table, but another actuator model drives \
+                 the joints: remove the table (or simulate the file as it is)"
+                    .into(),
+            ),
+            0.0,
+        ));
+    }
+    drive(jumper, model, options)
+}
+
+/// [`simulate_actuated`] whatever the settings' own actuator model
+/// (activation dynamics drive the joints this way themselves).
+pub(crate) fn drive<A: ActuatorModel<N>, const N: usize>(
     jumper: &Jumper,
     model: &A,
     options: &SimOptions,
@@ -296,7 +335,8 @@ fn result_of<A: ActuatorModel<N>, const N: usize>(
     let width = series.names.len();
     series.values.reserve(width * solution.t.len());
     for (i, (t, y)) in at.enumerate() {
-        model.series(jumper, t, own(y), &mut series.values);
+        let (q, u) = simulate::split(&skeleton(y));
+        model.series(jumper, t, (&q, &u), own(y), &mut series.values);
         // One value per name, whatever the model wrote (a shortfall is NaN).
         series.values.resize(width * (i + 1), f64::NAN);
     }

@@ -457,19 +457,11 @@ pub fn run_simulate(args: &SimulateArgs) -> ExitCode {
             Err(e) => Some(format!("the time series at --step {}: {e}", args.step)),
         }
     });
-    // A warning, not a clamp: the jump is simulated with the torques as given.
-    let excursions = envelope::check(&settings, &result.samples);
-    let beyond = envelope::nodes_beyond_peak(&settings);
-    let mut warnings = jump_warnings(&result.summary, &excursions, &beyond);
-    // First: the likely cause of the warnings after it.
-    if statics::static_hold_is_stale(&settings) {
-        warnings.insert(0, stale_hold_warning(&args.settings));
-    }
-    // Before everything: a body in the wrong units explains the rest.
-    for (i, w) in body_warnings(jumper.model()).into_iter().enumerate() {
-        warnings.insert(i, w);
-    }
-    let verdict = Verdict::of(&result.summary, &excursions, &beyond, error.is_some());
+    let Assessment {
+        excursions,
+        warnings,
+        verdict,
+    } = assess(&args.settings, &settings, &result, error.is_some());
     let error_text = error
         .as_ref()
         .map(|e| failure_text(&args.settings, &settings, e));
@@ -531,6 +523,61 @@ pub fn run_simulate(args: &SimulateArgs) -> ExitCode {
         (None, Some(w)) => fail(EXIT_USAGE, &w),
         (None, None) => ExitCode::SUCCESS,
     }
+}
+
+/// What the report says of a run beyond its summary.
+struct Assessment {
+    /// Where the actuator torques leave their envelopes.
+    excursions: Vec<Excursion>,
+    warnings: Vec<String>,
+    verdict: Verdict,
+}
+
+/// The warnings and the verdict on `result`, a simulation of `settings`
+/// (read from `path`) that stopped early if `partial`: a body in the wrong
+/// units first (it explains the rest), then a stale static hold (the
+/// likely cause of what follows), then the summary's checks and the
+/// torques outside their envelopes (a warning, not a clamp: the jump is
+/// simulated with the torques as given).
+fn assess(path: &Path, settings: &Settings, result: &SimResult, partial: bool) -> Assessment {
+    let excursions = envelope::check(settings, &result.samples);
+    let beyond = envelope::nodes_beyond_peak(settings);
+    let mut warnings = body_warnings(&settings.model());
+    if statics::static_hold_is_stale(settings) {
+        warnings.push(stale_hold_warning(path));
+    }
+    warnings.extend(jump_warnings(&result.summary, &excursions, &beyond));
+    let verdict = Verdict::of(&result.summary, &excursions, &beyond, partial);
+    Assessment {
+        excursions,
+        warnings,
+        verdict,
+    }
+}
+
+/// The lab's text report of `result`, a simulation of `settings` read
+/// from `path` (`failure`: it stopped early, `result` being the part before
+/// it): what `jumper simulate` prints, without the timing and the files,
+/// for a run of any actuator model ([`crate::actuator::simulate_actuated`]).
+/// The torque-velocity envelopes are checked against the run's actuator
+/// torques, which a muscle model's own force-velocity curve may exceed.
+pub fn lab_report(
+    path: &Path,
+    settings: &Settings,
+    result: &SimResult,
+    failure: Option<&SimError>,
+) -> String {
+    let a = assess(path, settings, result, failure.is_some());
+    text_report(
+        path,
+        &settings_lines(settings),
+        result,
+        failure,
+        a.verdict,
+        &a.warnings,
+        None,
+        &[],
+    )
 }
 
 /// What the report warns about: the summary's failed checks, then each

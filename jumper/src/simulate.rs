@@ -43,12 +43,14 @@ use nalgebra::{Const, DefaultAllocator, Dim, SMatrix, SVector, Vector2};
 use serde::Serialize;
 
 use crate::activation::Activation;
-use crate::eom::{Eom, Model, NA, NP, NQ, StateTerms};
+use crate::eom::{Eom, Model, NA, NP, StateTerms};
 use crate::optimize::envelope;
 use crate::passive;
 use crate::settings::{CURVES, Settings};
 use crate::spline::SplineBundle;
 use crate::summary::{self, Summary};
+
+pub use crate::eom::NQ;
 
 /// Number of states: joint angles and speeds.
 pub const NY: usize = 2 * NQ;

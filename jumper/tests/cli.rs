@@ -823,3 +823,17 @@ fn a_body_in_the_wrong_units_is_warned_about() {
             .contains("another unit")
     );
 }
+
+/// `cli::lab_report` is the report `jumper simulate` prints, for a
+/// library user's own runs.
+#[test]
+fn the_library_report_is_the_command_lines() {
+    for name in ["task1-no-passive", "task9-knee-hip-only", "static-default"] {
+        let path = example(name);
+        let printed = String::from_utf8(run(["simulate", "--settings", &path]).stdout).unwrap();
+        let settings = Settings::load(&path).unwrap();
+        let result = jumper::simulate::simulate(&settings, &Default::default()).unwrap();
+        let report = jumper::cli::lab_report(path.as_ref(), &settings, &result, None);
+        assert_eq!(report, printed, "{name}");
+    }
+}

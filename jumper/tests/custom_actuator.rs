@@ -198,3 +198,31 @@ fn a_non_finite_model_torque_is_named_and_the_run_before_it_kept() {
     assert!((0.19..=0.2).contains(&last), "last sample at {last}");
     assert_eq!(partial.model_series.unwrap().len(), partial.samples.len());
 }
+
+/// A file whose `[activation]` table asks for activation dynamics is not
+/// silently driven by another model instead.
+#[test]
+fn a_file_with_its_own_activation_table_is_refused() {
+    let mut settings = Settings::load(example("task1-no-passive")).unwrap();
+    settings.activation = Some(Default::default());
+    let jumper = Jumper::new(&settings).unwrap();
+    let err = simulate_lagged(&jumper, 2e-2, &SimOptions::default()).expect_err("refused");
+    assert!(
+        matches!(err.kind, SimErrorKind::InvalidSettings(_)),
+        "{err}"
+    );
+    assert!(err.to_string().contains("[activation] table"), "{err}");
+}
+
+/// A series built by hand keeps one value per name whatever the row gives.
+#[test]
+fn a_series_row_has_one_value_per_name() {
+    let mut series = actuator::ModelSeries::new(vec!["a".into(), "b".into()]);
+    series.push_row(&[1.0]);
+    series.push_row(&[2.0, 3.0, 4.0]);
+    assert_eq!(series.len(), 2);
+    assert!(series.row(0).unwrap()[1].is_nan());
+    assert_eq!(series.row(1), Some(&[2.0, 3.0][..]));
+    assert_eq!(series.column("b").map(|c| c.len()), Some(2));
+    assert_eq!(series.row(2), None);
+}
