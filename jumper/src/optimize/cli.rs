@@ -57,7 +57,9 @@ pub struct OptimizeArgs {
     /// free node, and a start's first batch: up to about 60).
     #[arg(long, value_name = "N", value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
     pub evaluations: Option<usize>,
-    /// Seed of the random streams (default the file's optimize.seed, 1).
+    /// Seed of the random streams of CMA-ES (`method = "cmaes"`; default
+    /// the file's optimize.seed, 1). The default SQP method draws nothing:
+    /// it gives the same result for every seed.
     #[arg(long)]
     pub seed: Option<u32>,
     /// Only the knee and hip curves free (the lab's task 9), overriding
@@ -127,10 +129,10 @@ pub fn run_optimize(args: &OptimizeArgs) -> ExitCode {
     }
     let mut config = settings.optimize.clone().unwrap_or_default();
     if let Some(b) = args.budget {
-        if !(b.is_finite() && b >= 0.0) {
+        if !(b.is_finite() && b > 0.0) {
             return fail(
                 EXIT_USAGE,
-                &format!("--budget must be a non-negative number of seconds, got {b}"),
+                &format!("--budget must be a positive number of seconds, got {b}"),
             );
         }
         config.budget_seconds = b;

@@ -66,11 +66,14 @@ pub struct Envelopes {
 /// 0.15-0.50, median of the extensors about 0.27). It gives a peak joint
 /// power of 0.1053 T0 w_max.
 pub const DEFAULT_CURVATURE: f64 = 0.3;
-/// Eccentric asymptote `E = 1.4 T0` (issue 6; Yeadon, King & Wilson 2006
-/// use a ratio of maximum eccentric to isometric torque of about 1.4-1.5).
+/// Eccentric asymptote `E = 1.4 T0`: issue 6's "about 1.4 T0". Yeadon,
+/// King & Wilson (2006) fit this ratio per subject, but their values could
+/// not be read here (SOURCES.md, "Not found"), so 1.4 is the issue's choice,
+/// not a cited number.
 pub const DEFAULT_ECCENTRIC_RATIO: f64 = 1.4;
-/// Eccentric-to-concentric slope ratio at zero speed, 4.3 (Yeadon, King &
-/// Wilson 2006, J Biomech 39:476-482).
+/// Eccentric-to-concentric slope ratio at zero speed, 4.3: the value of the
+/// Yeadon form (Yeadon, King & Wilson 2006, J Biomech 39:476-482) as
+/// biorbd implements it (SOURCES.md; the paper's own table not read).
 pub const DEFAULT_ECCENTRIC_SLOPE_RATIO: f64 = 4.3;
 
 impl Envelopes {

@@ -402,8 +402,8 @@ impl OptimizeSettings {
         if !(self.friction_coefficient.is_finite() && self.friction_coefficient >= 0.0) {
             return bad("friction_coefficient", "must not be negative");
         }
-        if !(self.budget_seconds.is_finite() && self.budget_seconds >= 0.0) {
-            return bad("budget_seconds", "must be a non-negative number of seconds");
+        if !(self.budget_seconds.is_finite() && self.budget_seconds > 0.0) {
+            return bad("budget_seconds", "must be a positive number of seconds");
         }
         if !(self.refine_fraction.is_finite() && (0.0..1.0).contains(&self.refine_fraction)) {
             return bad("refine_fraction", "must be at least 0 and below 1");
