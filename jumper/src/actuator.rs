@@ -122,7 +122,7 @@ impl ModelSeries {
     /// Row `i` (sample `i`), one value per name.
     pub fn row(&self, i: usize) -> Option<&[f64]> {
         let width = self.names.len();
-        self.values.get(i * width..(i + 1) * width)
+        (i < self.len()).then(|| &self.values[i * width..(i + 1) * width])
     }
 
     /// Every row in order.
@@ -193,14 +193,15 @@ impl<'a, A: ActuatorModel<N>, const N: usize> Actuated<'a, A, N> {
     }
 }
 
-/// The jumper's part of a state (q, then u).
+/// The jumper's part of a state (q, then u); `N >= NY`, as
+/// [`Actuated::new`] checks.
 pub fn skeleton<const N: usize>(y: &SVector<f64, N>) -> State {
     y.fixed_rows::<NY>(0).into_owned()
 }
 
-/// The model's part of a state.
+/// The model's part of a state (empty if the state has no room for one).
 pub fn own<const N: usize>(y: &SVector<f64, N>) -> &[f64] {
-    &y.as_slice()[NY..]
+    y.as_slice().get(NY..).unwrap_or(&[])
 }
 
 impl<A: ActuatorModel<N>, const N: usize> OdeProblem<Const<N>> for Actuated<'_, A, N> {
