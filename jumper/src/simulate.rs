@@ -897,22 +897,15 @@ fn recorded<const N: usize>(
 }
 
 /// The output times: 0, step, 2 step, ... and always the final time.
-/// A step that is a whole fraction of a second (1 ms) gives each time as
-/// `i / 1000`, the double nearest `i` ms, which prints as such (`0.144`;
-/// `144 * 0.001` is 0.14400000000000002 in the CSV and JSON).
+// `i * step` (144 * 0.001 is 0.14400000000000002), not `i / 1000`, the
+// double nearest 144 ms: the optimizer follows its path to the ulp, and
+// session 23 measured task 9 at 24000 evaluations with `i / 1000` lower in
+// four of five draws (medians 0.1238 against 0.1356 m with ligaments). The
+// CSV prints the times tidy instead ([`tidy_time`]).
 pub fn output_times(duration: f64, step: f64) -> Vec<f64> {
     // Count whole steps with a little slack so 0.5 / 0.001 gives 500, not 499.
     let n = (duration / step * (1.0 + 1e-12)).floor() as usize;
-    let per_second = (1.0 / step).round();
-    let whole = per_second >= 1.0 && (per_second * step - 1.0).abs() <= 1e-12;
-    let time = |i: usize| {
-        if whole {
-            i as f64 / per_second
-        } else {
-            i as f64 * step
-        }
-    };
-    let mut times: Vec<f64> = (0..=n).map(|i| time(i).min(duration)).collect();
+    let mut times: Vec<f64> = (0..=n).map(|i| (i as f64 * step).min(duration)).collect();
     match times.last_mut() {
         Some(last) if duration - *last <= 1e-9 * duration => *last = duration,
         _ => times.push(duration),
@@ -1177,7 +1170,7 @@ pub fn write_csv(result: &SimResult, out: &mut impl Write) -> io::Result<()> {
             // Shortest representation that round-trips.
             line.push_str(&format!("{x:?}"));
         };
-        push(s.t);
+        push(tidy_time(s.t));
         for v in [&s.q, &s.u, &s.udot, &s.actuator, &s.passive] {
             v.iter().for_each(|&x| push(x));
         }
@@ -1194,24 +1187,37 @@ pub fn write_csv(result: &SimResult, out: &mut impl Write) -> io::Result<()> {
     Ok(())
 }
 
+/// A sample time as the CSV prints it: rounded to the nanosecond when that
+/// is within a few ulps (`i * step` gives 0.14400000000000002 for 144 ms),
+/// else as it is.
+fn tidy_time(t: f64) -> f64 {
+    let tidy = (t * 1e9).round() / 1e9;
+    if (tidy - t).abs() <= 4.0 * f64::EPSILON * t.abs() {
+        tidy
+    } else {
+        t
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
-    fn output_times_print_as_the_decimals_they_are() {
+    fn sample_times_print_as_the_decimals_they_are() {
         let times = output_times(0.5, 1e-3);
         assert_eq!(times.len(), 501);
         assert_eq!(times[500], 0.5);
-        for (i, t) in times.iter().enumerate() {
+        for (i, &t) in times.iter().enumerate() {
             // At most three decimals in the shortest round-trip form, as
-            // the CSV and JSON print it, and within an ulp of i ms.
-            assert!(format!("{t:?}").len() <= 5, "{t:?}");
-            assert!((t - i as f64 * 1e-3).abs() <= f64::EPSILON * t, "{t}");
+            // the CSV prints it, and within a few ulps of i ms.
+            let shown = tidy_time(t);
+            assert!(format!("{shown:?}").len() <= 5, "{shown:?}");
+            assert!((shown - t).abs() <= 4.0 * f64::EPSILON * t, "{t}");
+            assert_eq!(format!("{shown}"), format!("{}", i as f64 / 1000.0));
         }
-        // A step that is no whole fraction of a second keeps `i step`.
-        let thirds = output_times(1.0, 0.3);
-        assert_eq!(thirds, vec![0.0, 0.3, 0.6, 0.8999999999999999, 1.0]);
+        // A time off the nanosecond grid is left as it is.
+        assert_eq!(tidy_time(1.0 / 3.0), 1.0 / 3.0);
     }
 
     #[test]
