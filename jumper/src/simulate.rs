@@ -900,8 +900,9 @@ fn recorded<const N: usize>(
 // `i * step` (144 * 0.001 is 0.14400000000000002), not `i / 1000`, the
 // double nearest 144 ms: the optimizer follows its path to the ulp, and
 // session 23 measured task 9 at 24000 evaluations with `i / 1000` lower in
-// four of five draws (medians 0.1238 against 0.1356 m with ligaments). The
-// CSV prints the times tidy instead ([`tidy_time`]).
+// seven draws of ten (medians 0.1281 against 0.1356 m with ligaments,
+// 0.1171 against 0.1224 m with both torques; optimize/NOTES.md). The CSV
+// prints the times tidy instead ([`tidy_time`]).
 pub fn output_times(duration: f64, step: f64) -> Vec<f64> {
     // Count whole steps with a little slack so 0.5 / 0.001 gives 500, not 499.
     let n = (duration / step * (1.0 + 1e-12)).floor() as usize;
