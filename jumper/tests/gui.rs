@@ -1207,3 +1207,24 @@ fn the_report_gives_the_command_lines_verdict() {
         assert_eq!(v["verdict"], name, "{file}");
     }
 }
+
+/// The window refuses a duration the settings file would (typed in
+/// milliseconds), with the settings' own message.
+#[test]
+fn the_window_refuses_a_duration_in_milliseconds() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/settings/task1-no-passive.toml"
+    );
+    let mut settings = Settings::load(path).unwrap();
+    settings.controls.duration = 500.0;
+    let Err(failed) = jumper::gui::sim_bridge::simulate(&settings) else {
+        panic!("a 500 s jump ran");
+    };
+    assert!(
+        failed.message.contains("was it in milliseconds?"),
+        "{}",
+        failed.message
+    );
+    assert!(failed.partial.is_none());
+}

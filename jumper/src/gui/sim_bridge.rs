@@ -22,10 +22,6 @@ pub use crate::summary::NEAR_ZERO_FRACTION;
 /// hundred, low enough that absurd torques fail in well under a second.
 pub const MAX_STEPS: usize = 20_000;
 
-/// Longest simulation the window runs (s): the lab's is 0.5 s; a settings
-/// file takes at most this ([`crate::settings::MAX_DURATION_S`]).
-pub const MAX_DURATION: f64 = crate::settings::MAX_DURATION_S;
-
 /// The report numbers of one simulation ([`crate::summary::Summary`]).
 pub use crate::summary::Summary;
 
@@ -131,13 +127,8 @@ impl Failed {
 
 /// Simulates `settings` (with their model) and builds the plot data.
 pub fn simulate(settings: &Settings) -> Result<Run, Failed> {
-    let d = settings.controls.duration;
-    if !(d.is_finite() && d > 0.0 && d <= MAX_DURATION) {
-        return Err(Failed::message(format!(
-            "the duration {d} s is outside what the simulator runs (a positive number up to \
-             {MAX_DURATION} s; a push-off lasts under a second)"
-        )));
-    }
+    // The duration is checked with the rest of the settings (`Jumper::new`:
+    // positive, at most `settings::MAX_DURATION_S`).
     let start = Instant::now();
     let jumper = Jumper::new(settings).map_err(|e| Failed::message(e.to_string()))?;
     let options = SimOptions {
